@@ -1,0 +1,178 @@
+//! What flows between stages: evidence produced by cues and beliefs exposed by layers.
+
+use crate::grid::GridGeometry;
+
+/// The kind of value a stage outputs (and a port accepts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum PortKind {
+    /// A belief over the map grid ([`GridBelief`]).
+    Grid,
+    /// Sparse evidence over the map grid ([`SparseField`]).
+    Field,
+    /// A distribution over objects ([`ObjectBelief`]).
+    Objects,
+    /// End-effector kinematics ([`Kinematics`]).
+    Kinematics,
+}
+
+impl PortKind {
+    /// Lower-case name used in messages and `guider plugins`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PortKind::Grid => "grid belief",
+            PortKind::Field => "evidence field",
+            PortKind::Objects => "object belief",
+            PortKind::Kinematics => "kinematics",
+        }
+    }
+}
+
+/// The maximum of a grid belief.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peak {
+    /// Row-major cell index (`row · width + col`, row 0 = lowest y).
+    pub cell: usize,
+    /// The belief value there.
+    pub value: f32,
+}
+
+impl Peak {
+    /// Whether `self` beats `other` under the readout order: higher value first, then the lowest
+    /// row, then the lowest column (that is, the lowest row-major index).
+    #[inline]
+    pub fn beats(&self, other: &Peak) -> bool {
+        self.value > other.value || (self.value == other.value && self.cell < other.cell)
+    }
+
+    /// The better of two optional peaks.
+    pub fn best(a: Option<Peak>, b: Option<Peak>) -> Option<Peak> {
+        match (a, b) {
+            (Some(a), Some(b)) => Some(if b.beats(&a) { b } else { a }),
+            (a, None) => a,
+            (None, b) => b,
+        }
+    }
+}
+
+/// A belief over the cells of the map grid, values in `[0, 1]`.
+///
+/// Implementations may be lazy (values decayed on read); every method returns the value the plain
+/// eager equations give.
+pub trait GridBelief {
+    /// The grid the belief lives on.
+    fn geometry(&self) -> &GridGeometry;
+    /// The belief at one cell.
+    fn value(&self, cell: usize) -> f32;
+    /// The maximum over the cells that are not occupied in the map, ties to the lowest row, then
+    /// the lowest column. `None` when there is no such cell.
+    fn peak(&self) -> Option<Peak>;
+    /// Appends to `out` every cell whose value may be `>= threshold`, each once, in increasing
+    /// index order. Every cell with value `>= threshold` is included; callers re-check values.
+    fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>);
+    /// Writes every cell's value into `out` (length `width · height`).
+    fn write_dense(&self, out: &mut [f32]) {
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = self.value(i);
+        }
+    }
+}
+
+/// Sparse evidence over the map grid: distinct cells in increasing index order and their values.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SparseField {
+    /// Cell indices, strictly increasing.
+    pub cells: Vec<u32>,
+    /// Evidence per cell, in `[0, 1]`.
+    pub values: Vec<f32>,
+}
+
+impl SparseField {
+    /// Removes every entry.
+    pub fn clear(&mut self) {
+        self.cells.clear();
+        self.values.clear();
+    }
+    /// Number of cells carrying evidence.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+    /// Whether no cell carries evidence.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+}
+
+/// A probability per object, in the order of the objects given at setup.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ObjectBelief {
+    /// Object ids.
+    pub ids: Vec<String>,
+    /// Probability per object.
+    pub p: Vec<f64>,
+}
+
+impl ObjectBelief {
+    /// The index of the most probable object (ties to the first), if any.
+    pub fn argmax(&self) -> Option<usize> {
+        let mut best: Option<usize> = None;
+        for (i, &p) in self.p.iter().enumerate() {
+            if best.is_none_or(|b| p > self.p[b]) {
+                best = Some(i);
+            }
+        }
+        best
+    }
+}
+
+/// End-effector (TCP) kinematics at one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Kinematics {
+    /// Position q (m).
+    pub q: [f64; 3],
+    /// Velocity q̇ (m/s).
+    pub v: [f64; 3],
+    /// Acceleration q̈ (m/s²).
+    pub a: [f64; 3],
+    /// Whether a TCP sample was available at this tick.
+    pub valid: bool,
+}
+
+impl Kinematics {
+    /// Speed ‖q̇‖ (m/s).
+    pub fn speed(&self) -> f64 {
+        norm3(self.v)
+    }
+    /// Acceleration magnitude ‖q̈‖ (m/s²).
+    pub fn accel(&self) -> f64 {
+        norm3(self.a)
+    }
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// A borrowed view of what a stage outputs.
+#[derive(Clone, Copy)]
+pub enum Output<'a> {
+    /// A grid belief.
+    Grid(&'a dyn GridBelief),
+    /// An evidence field.
+    Field(&'a SparseField),
+    /// An object belief.
+    Objects(&'a ObjectBelief),
+    /// Kinematics.
+    Kinematics(&'a Kinematics),
+}
+
+impl Output<'_> {
+    /// The kind of this output.
+    pub fn kind(&self) -> PortKind {
+        match self {
+            Output::Grid(_) => PortKind::Grid,
+            Output::Field(_) => PortKind::Field,
+            Output::Objects(_) => PortKind::Objects,
+            Output::Kinematics(_) => PortKind::Kinematics,
+        }
+    }
+}

@@ -1,0 +1,631 @@
+//! The pipeline config: one TOML file (plus the files it `extends`) describing which plugins run,
+//! in which stage, with which parameters, triggered by which event.
+//!
+//! ```toml
+//! extends = "guider.toml"            # optional, relative to this file
+//! [scheduler]
+//! dt = 0.004                         # Δt, s
+//! [map]
+//! object_max_extent = 2.0            # m
+//! [events.nav_update]
+//! on = "moved"                       # tick | odom | tcp | period | moved
+//! distance = 0.30                    # d_upd, m
+//! [stages.synergy]
+//! kind = "nav.synergy_layer"
+//! trigger = "nav_update"
+//! inputs = { base = "base", motion = "motion" }
+//! r_syn = 0.15
+//! [readout]
+//! area = "map"
+//! objects = "eef"
+//! ```
+//!
+//! Loading happens in two phases. The outer phase merges the `extends` chain table by table
+//! (arrays and scalars are replaced whole, tables merge key by key) and keeps, for every key, the
+//! file and line it came from. The inner phase hands each stage's table to its plugin, whose typed
+//! struct (`deny_unknown_fields`) rejects unknown keys; errors are then located through the kept
+//! positions. The execution order is fixed here, once: a topological order of the input wiring,
+//! ties broken by stage name.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{ConfigError, Location, ParamError};
+use crate::params::{self, Range};
+use crate::plugin::{PluginSpec, Stage};
+use crate::registry::Registry;
+
+/// Keys of a stage table that belong to the framework, not to the plugin.
+pub const FRAMEWORK_KEYS: [&str; 4] = ["kind", "enabled", "trigger", "inputs"];
+
+/// What fires a stage.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventKind {
+    /// Every base tick.
+    Tick,
+    /// Every tick at which at least one odometry sample arrived.
+    Odom,
+    /// Every tick inside the TCP stream.
+    Tcp,
+    /// Every `ticks` base ticks (tick 0 included).
+    Period {
+        /// Period in ticks.
+        ticks: u64,
+    },
+    /// Whenever the base is at least `distance` from where the event last fired (initially the
+    /// first odometry sample), straight-line, checked on each odometry sample; at most once a tick.
+    Moved {
+        /// Distance (m).
+        distance: f64,
+    },
+}
+
+/// A named event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventDef {
+    /// Name used by `trigger = "..."`.
+    pub name: String,
+    /// What fires it.
+    pub kind: EventKind,
+}
+
+/// Map interpretation shared by every stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapSettings {
+    /// Largest bounding-box side of an occupied component still taken as an object (m).
+    pub object_max_extent: f64,
+}
+
+/// One stage of the resolved pipeline.
+pub struct PlannedStage {
+    /// Stage name (the `[stages.<name>]` key).
+    pub name: String,
+    /// Its plugin.
+    pub spec: &'static PluginSpec,
+    /// Index into [`Plan::events`].
+    pub trigger: usize,
+    /// Input ports, each wired to stage indices (positions in [`Plan::stages`]).
+    pub inputs: Vec<(&'static str, Vec<usize>)>,
+    /// The plugin's parameter table as resolved (framework keys removed).
+    pub params: toml::Table,
+    /// The built stage.
+    pub stage: Stage,
+}
+
+/// A resolved, validated pipeline in execution order.
+pub struct Plan {
+    /// The file it was loaded from.
+    pub source: PathBuf,
+    /// Base tick Δt (ns).
+    pub dt_ns: i64,
+    /// Map interpretation.
+    pub map: MapSettings,
+    /// Events, built-ins (`tick`, `odom`, `tcp`) first, then the configured ones by name.
+    pub events: Vec<EventDef>,
+    /// Stages in execution order.
+    pub stages: Vec<PlannedStage>,
+    /// Stage index whose grid peak is the area intent.
+    pub area: Option<usize>,
+    /// Stage index whose object belief is the object intent.
+    pub objects: Option<usize>,
+}
+
+impl Plan {
+    /// The index of a stage by name.
+    pub fn stage_index(&self, name: &str) -> Option<usize> {
+        self.stages.iter().position(|s| s.name == name)
+    }
+
+    /// A human-readable account of the resolved pipeline and its execution order.
+    pub fn describe(&self) -> String {
+        let mut s = format!("pipeline {}\n", self.source.display());
+        s += &format!("scheduler: dt = {} s\n", self.dt_ns as f64 * 1e-9);
+        s += &format!("map: object_max_extent = {} m\n", self.map.object_max_extent);
+        s += "events:\n";
+        for e in &self.events {
+            let what = match &e.kind {
+                EventKind::Tick => "every tick".to_string(),
+                EventKind::Odom => "each tick with a new odometry sample".to_string(),
+                EventKind::Tcp => "each tick inside the TCP stream".to_string(),
+                EventKind::Period { ticks } => format!("every {ticks} ticks"),
+                EventKind::Moved { distance } => format!("base moved >= {distance} m"),
+            };
+            s += &format!("  {:<14} {what}\n", e.name);
+        }
+        s += "execution order:\n";
+        for (i, st) in self.stages.iter().enumerate() {
+            s += &format!(
+                "  {}. {} ({}) on `{}`\n",
+                i + 1,
+                st.name,
+                st.spec.name,
+                self.events[st.trigger].name
+            );
+            for (port, from) in &st.inputs {
+                let names: Vec<&str> = from.iter().map(|&j| self.stages[j].name.as_str()).collect();
+                s += &format!("       input {port} <- {}\n", names.join(", "));
+            }
+            for p in st.spec.params {
+                let v = st
+                    .params
+                    .get(p.key)
+                    .map(|v| v.to_string())
+                    .unwrap_or_else(|| format!("{} (default)", p.default));
+                s += &format!("       {} = {v}   # {} [{}]\n", p.key, p.symbol, p.unit);
+            }
+        }
+        let name = |i: Option<usize>| i.map_or("-".to_string(), |i| self.stages[i].name.clone());
+        s += &format!("readout: area = {}, objects = {}\n", name(self.area), name(self.objects));
+        s
+    }
+}
+
+/// Dotted key path → where it was last set.
+type Origins = BTreeMap<String, Location>;
+
+struct Loaded {
+    table: toml::Table,
+    origins: Origins,
+}
+
+/// Loads, merges, validates and plans a config file.
+pub fn load_config(path: &Path, registry: &Registry) -> Result<Plan, ConfigError> {
+    let loaded = load_chain(path, &mut Vec::new())?;
+    plan(path, loaded, registry)
+}
+
+/// Like [`load_config`] for text held in memory; `path` names it in messages and anchors a
+/// relative `extends`.
+pub fn load_config_str(text: &str, path: &Path, registry: &Registry) -> Result<Plan, ConfigError> {
+    let loaded = load_text(text, path, &mut Vec::new())?;
+    plan(path, loaded, registry)
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+fn load_chain(path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        file: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    load_text(&text, path, stack)
+}
+
+fn load_text(text: &str, path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded, ConfigError> {
+    let at = |offset: usize| Location {
+        file: path.to_path_buf(),
+        line: line_of(text, offset),
+    };
+    let doc = toml::de::DeTable::parse(text).map_err(|e| ConfigError::Syntax {
+        at: at(e.span().map_or(0, |s| s.start)),
+        msg: e.message().to_string(),
+    })?;
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+        at: at(e.span().map_or(0, |s| s.start)),
+        msg: e.message().to_string(),
+    })?;
+    let mut origins = Origins::new();
+    index_origins(doc.get_ref(), "", &at, &mut origins);
+
+    let Some(ext) = table.remove("extends") else {
+        return Ok(Loaded { table, origins });
+    };
+    let ext_at = origins.get("extends").cloned().unwrap_or(at(0));
+    let Some(target) = ext.as_str() else {
+        return Err(ConfigError::Key {
+            at: ext_at,
+            key: "extends".into(),
+            msg: format!("expected a path string, found {}", ext.type_str()),
+        });
+    };
+    let base_path = path.parent().unwrap_or(Path::new("")).join(target);
+    if !base_path.is_file() {
+        return Err(ConfigError::Extends {
+            at: ext_at,
+            target: base_path,
+            msg: "no such file".into(),
+        });
+    }
+    let canon = base_path.canonicalize().unwrap_or(base_path.clone());
+    if stack.contains(&canon) {
+        return Err(ConfigError::Extends {
+            at: ext_at,
+            target: base_path,
+            msg: "extends cycle".into(),
+        });
+    }
+    if let Ok(me) = path.canonicalize() {
+        stack.push(me);
+    }
+    stack.push(canon);
+    let mut base = load_chain(&base_path, stack)?;
+    stack.pop();
+    merge(&mut base.table, table);
+    origins.remove("extends");
+    base.origins.extend(origins);
+    Ok(base)
+}
+
+fn index_origins(
+    t: &toml::de::DeTable<'_>,
+    prefix: &str,
+    at: &dyn Fn(usize) -> Location,
+    out: &mut Origins,
+) {
+    for (k, v) in t.iter() {
+        let path = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+        out.insert(path.clone(), at(k.span().start));
+        if let toml::de::DeValue::Table(inner) = v.get_ref() {
+            index_origins(inner, &path, at, out);
+        }
+    }
+}
+
+/// Merges `over` into `base`: tables key by key, everything else (arrays included) replaced whole.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    origins: &'a Origins,
+}
+
+impl Ctx<'_> {
+    /// The location of a dotted key, or of its nearest enclosing table.
+    fn at(&self, key: &str) -> Location {
+        let mut k = key.to_string();
+        loop {
+            if let Some(l) = self.origins.get(&k) {
+                return l.clone();
+            }
+            match k.rfind(['.', '[']) {
+                Some(i) => k.truncate(i),
+                None => {
+                    return Location {
+                        file: self.path.to_path_buf(),
+                        line: 0,
+                    }
+                }
+            }
+        }
+    }
+    fn err(&self, key: impl Into<String>, msg: impl Into<String>) -> ConfigError {
+        let key = key.into();
+        ConfigError::Key {
+            at: self.at(&key),
+            key,
+            msg: msg.into(),
+        }
+    }
+    fn param(&self, prefix: &str, e: ParamError) -> ConfigError {
+        let key = if e.key.is_empty() { prefix.to_string() } else { format!("{prefix}.{}", e.key) };
+        self.err(key, e.msg)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SchedulerCfg {
+    /// Δt (s).
+    #[serde(default = "default_dt")]
+    dt: f64,
+}
+fn default_dt() -> f64 {
+    0.004
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapCfg {
+    #[serde(default = "default_extent")]
+    object_max_extent: f64,
+}
+fn default_extent() -> f64 {
+    2.0
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EventCfg {
+    on: String,
+    distance: Option<f64>,
+    period: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ReadoutCfg {
+    area: Option<String>,
+    objects: Option<String>,
+}
+
+fn section<T: serde::de::DeserializeOwned>(
+    cx: &Ctx<'_>,
+    top: &mut toml::Table,
+    key: &str,
+) -> Result<T, ConfigError> {
+    let t = match top.remove(key) {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => return Err(cx.err(key, format!("expected a table, found {}", v.type_str()))),
+    };
+    params::parse(&t).map_err(|e| cx.param(key, e))
+}
+
+fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, ConfigError> {
+    let cx = Ctx {
+        path,
+        origins: &loaded.origins,
+    };
+    let mut top = loaded.table;
+    for k in top.keys() {
+        if !["scheduler", "map", "events", "stages", "readout"].contains(&k.as_str()) {
+            return Err(cx.err(
+                k.clone(),
+                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `stages`, `readout`",
+            ));
+        }
+    }
+    let sched: SchedulerCfg = section(&cx, &mut top, "scheduler")?;
+    Range::new(0.0, false, 1.0, true)
+        .check("dt", sched.dt)
+        .map_err(|e| cx.param("scheduler", e))?;
+    let dt_ns = (sched.dt * 1e9).round() as i64;
+    if dt_ns < 1 {
+        return Err(cx.err("scheduler.dt", "must be at least 1 ns"));
+    }
+    let map: MapCfg = section(&cx, &mut top, "map")?;
+    Range::POSITIVE
+        .check("object_max_extent", map.object_max_extent)
+        .map_err(|e| cx.param("map", e))?;
+    let readout: ReadoutCfg = section(&cx, &mut top, "readout")?;
+
+    // Events: built-ins, then configured ones in name order.
+    let mut events = vec![
+        EventDef { name: "tick".into(), kind: EventKind::Tick },
+        EventDef { name: "odom".into(), kind: EventKind::Odom },
+        EventDef { name: "tcp".into(), kind: EventKind::Tcp },
+    ];
+    let ev_table = match top.remove("events") {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => return Err(cx.err("events", format!("expected a table, found {}", v.type_str()))),
+    };
+    for (name, v) in ev_table {
+        let key = format!("events.{name}");
+        if events.iter().any(|e| e.name == name) {
+            return Err(cx.err(key, "is a built-in event name (tick, odom, tcp); choose another"));
+        }
+        let toml::Value::Table(t) = v else {
+            return Err(cx.err(key, format!("expected a table, found {}", v.type_str())));
+        };
+        let e: EventCfg = params::parse(&t).map_err(|e| cx.param(&key, e))?;
+        let need = |field: &str, v: Option<f64>| {
+            v.ok_or_else(|| cx.err(format!("{key}.{field}"), format!("required when on = \"{}\"", e.on)))
+        };
+        let kind = match e.on.as_str() {
+            "tick" => EventKind::Tick,
+            "odom" => EventKind::Odom,
+            "tcp" => EventKind::Tcp,
+            "moved" => {
+                let d = need("distance", e.distance)?;
+                Range::NON_NEGATIVE
+                    .check("distance", d)
+                    .map_err(|er| cx.param(&key, er))?;
+                EventKind::Moved { distance: d }
+            }
+            "period" => {
+                let p = need("period", e.period)?;
+                Range::POSITIVE.check("period", p).map_err(|er| cx.param(&key, er))?;
+                let ticks = (p * 1e9 / dt_ns as f64).round();
+                if ticks < 1.0 || ((ticks * dt_ns as f64) - p * 1e9).abs() > 1.0 {
+                    return Err(cx.err(
+                        format!("{key}.period"),
+                        format!("must be a whole multiple of scheduler.dt = {} s", sched.dt),
+                    ));
+                }
+                EventKind::Period { ticks: ticks as u64 }
+            }
+            other => {
+                return Err(cx.err(
+                    format!("{key}.on"),
+                    format!("unknown event source `{other}`; expected one of tick, odom, tcp, period, moved"),
+                ))
+            }
+        };
+        if e.distance.is_some() && !matches!(kind, EventKind::Moved { .. }) {
+            return Err(cx.err(format!("{key}.distance"), "only valid with on = \"moved\""));
+        }
+        if e.period.is_some() && !matches!(kind, EventKind::Period { .. }) {
+            return Err(cx.err(format!("{key}.period"), "only valid with on = \"period\""));
+        }
+        events.push(EventDef { name, kind });
+    }
+
+    // Stages: parse the framework keys, build the plugin, collect wiring by name.
+    let stage_table = match top.remove("stages") {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => return Err(cx.err("stages", format!("expected a table, found {}", v.type_str()))),
+    };
+    struct Pending {
+        name: String,
+        spec: &'static PluginSpec,
+        trigger: usize,
+        wiring: Vec<(&'static str, Vec<String>)>,
+        params: toml::Table,
+        stage: Stage,
+    }
+    let mut pending: BTreeMap<String, Pending> = BTreeMap::new();
+    let mut disabled: BTreeSet<String> = BTreeSet::new();
+    for (name, v) in stage_table {
+        let key = format!("stages.{name}");
+        let toml::Value::Table(mut t) = v else {
+            return Err(cx.err(key, format!("expected a table, found {}", v.type_str())));
+        };
+        match t.remove("enabled") {
+            None | Some(toml::Value::Boolean(true)) => {}
+            Some(toml::Value::Boolean(false)) => {
+                disabled.insert(name);
+                continue;
+            }
+            Some(v) => return Err(cx.err(format!("{key}.enabled"), format!("expected true or false, found {}", v.type_str()))),
+        }
+        let kind = match t.remove("kind") {
+            Some(toml::Value::String(s)) => s,
+            Some(v) => return Err(cx.err(format!("{key}.kind"), format!("expected a plugin name string, found {}", v.type_str()))),
+            None => {
+                return Err(cx.err(
+                    key,
+                    format!("missing `kind`; registered plugins: {}", registry.names().join(", ")),
+                ))
+            }
+        };
+        let spec = registry.get(&kind).map_err(|m| cx.err(format!("{key}.kind"), m))?;
+        let trigger = match t.remove("trigger") {
+            None => 0,
+            Some(toml::Value::String(s)) => events.iter().position(|e| e.name == s).ok_or_else(|| {
+                let names: Vec<&str> = events.iter().map(|e| e.name.as_str()).collect();
+                cx.err(format!("{key}.trigger"), format!("unknown event `{s}`; defined events: {}", names.join(", ")))
+            })?,
+            Some(v) => return Err(cx.err(format!("{key}.trigger"), format!("expected an event name string, found {}", v.type_str()))),
+        };
+        let inputs = match t.remove("inputs") {
+            None => toml::Table::new(),
+            Some(toml::Value::Table(i)) => i,
+            Some(v) => return Err(cx.err(format!("{key}.inputs"), format!("expected a table of port = \"stage\", found {}", v.type_str()))),
+        };
+        let mut wiring = Vec::new();
+        for port in spec.inputs {
+            let pkey = format!("{key}.inputs.{}", port.name);
+            let names = match inputs.get(port.name) {
+                None => {
+                    return Err(cx.err(
+                        pkey,
+                        format!("missing; plugin `{}` needs a {} here", spec.name, port.kind.name()),
+                    ))
+                }
+                Some(toml::Value::String(s)) if !port.many => vec![s.clone()],
+                Some(toml::Value::Array(a)) if port.many => a
+                    .iter()
+                    .map(|v| v.as_str().map(str::to_string))
+                    .collect::<Option<Vec<_>>>()
+                    .ok_or_else(|| cx.err(pkey.clone(), "expected an array of stage names"))?,
+                Some(_) if port.many => return Err(cx.err(pkey, "expected an array of stage names")),
+                Some(_) => return Err(cx.err(pkey, "expected one stage name")),
+            };
+            wiring.push((port.name, names));
+        }
+        for k in inputs.keys() {
+            if !spec.inputs.iter().any(|p| p.name == k) {
+                let ports: Vec<&str> = spec.inputs.iter().map(|p| p.name).collect();
+                return Err(cx.err(
+                    format!("{key}.inputs.{k}"),
+                    format!("unknown input port; plugin `{}` has: {}", spec.name, if ports.is_empty() { "none".to_string() } else { ports.join(", ") }),
+                ));
+            }
+        }
+        let stage = (spec.build)(&t).map_err(|e| cx.param(&key, e))?;
+        pending.insert(name.clone(), Pending { name, spec, trigger, wiring, params: t, stage });
+    }
+
+    // Wiring checks.
+    for p in pending.values() {
+        for (port, names) in &p.wiring {
+            let spec_port = p.spec.inputs.iter().find(|s| s.name == *port).expect("declared port");
+            for n in names {
+                let pkey = format!("stages.{}.inputs.{port}", p.name);
+                if disabled.contains(n) {
+                    return Err(cx.err(pkey, format!("stage `{n}` is disabled (enabled = false); remove it from this input")));
+                }
+                let Some(src) = pending.get(n) else {
+                    let names: Vec<&str> = pending.keys().map(String::as_str).collect();
+                    return Err(cx.err(pkey, format!("no stage `{n}`; stages: {}", names.join(", "))));
+                };
+                if src.spec.output != spec_port.kind {
+                    return Err(cx.err(
+                        pkey,
+                        format!("stage `{n}` ({}) outputs a {}, this port needs a {}", src.spec.name, src.spec.output.name(), spec_port.kind.name()),
+                    ));
+                }
+            }
+        }
+    }
+
+    // Topological order, ties by name (Kahn's algorithm over a sorted ready set).
+    let mut indeg: BTreeMap<&str, usize> = pending.keys().map(|k| (k.as_str(), 0)).collect();
+    let mut users: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for p in pending.values() {
+        let deps: BTreeSet<&str> = p.wiring.iter().flat_map(|(_, n)| n.iter().map(String::as_str)).collect();
+        *indeg.get_mut(p.name.as_str()).expect("stage") = deps.len();
+        for d in deps {
+            users.entry(d).or_default().push(p.name.as_str());
+        }
+    }
+    let mut ready: BTreeSet<&str> = indeg.iter().filter(|(_, &d)| d == 0).map(|(&k, _)| k).collect();
+    let mut order: Vec<String> = Vec::new();
+    while let Some(n) = ready.pop_first() {
+        order.push(n.to_string());
+        for u in users.get(n).into_iter().flatten() {
+            let d = indeg.get_mut(u).expect("stage");
+            *d -= 1;
+            if *d == 0 {
+                ready.insert(u);
+            }
+        }
+    }
+    if order.len() != pending.len() {
+        let cyc: Vec<&str> = pending.keys().map(String::as_str).filter(|k| !order.iter().any(|o| o == k)).collect();
+        return Err(cx.err(format!("stages.{}.inputs", cyc[0]), format!("input wiring has a cycle through stages {}", cyc.join(", "))));
+    }
+    let pos: BTreeMap<String, usize> = order.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
+    let mut stages = Vec::with_capacity(order.len());
+    for n in &order {
+        let p = pending.remove(n).expect("stage");
+        let inputs = p
+            .wiring
+            .into_iter()
+            .map(|(port, names)| (port, names.iter().map(|n| pos[n]).collect()))
+            .collect();
+        stages.push(PlannedStage {
+            name: p.name,
+            spec: p.spec,
+            trigger: p.trigger,
+            inputs,
+            params: p.params,
+            stage: p.stage,
+        });
+    }
+
+    let find = |key: &str, name: &Option<String>, want: crate::belief::PortKind| -> Result<Option<usize>, ConfigError> {
+        let Some(n) = name else { return Ok(None) };
+        let i = pos.get(n).copied().ok_or_else(|| cx.err(format!("readout.{key}"), format!("no enabled stage `{n}`")))?;
+        if stages[i].spec.output != want {
+            return Err(cx.err(format!("readout.{key}"), format!("stage `{n}` outputs a {}, expected a {}", stages[i].spec.output.name(), want.name())));
+        }
+        Ok(Some(i))
+    };
+    let area = find("area", &readout.area, crate::belief::PortKind::Grid)?;
+    let objects = find("objects", &readout.objects, crate::belief::PortKind::Objects)?;
+    Ok(Plan {
+        source: path.to_path_buf(),
+        dt_ns,
+        map: MapSettings { object_max_extent: map.object_max_extent },
+        events,
+        stages,
+        area,
+        objects,
+    })
+}

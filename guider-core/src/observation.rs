@@ -1,0 +1,83 @@
+//! Observations: timestamped input streams and the static scene context.
+
+/// One base odometry sample in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdomSample {
+    /// Time (integer nanoseconds).
+    pub t_ns: i64,
+    /// Position x (m).
+    pub x: f64,
+    /// Position y (m).
+    pub y: f64,
+    /// Velocity v_x (m/s).
+    pub vx: f64,
+    /// Velocity v_y (m/s).
+    pub vy: f64,
+}
+
+/// One tool-centre-point sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TcpSample {
+    /// Time (integer nanoseconds).
+    pub t_ns: i64,
+    /// Position (m).
+    pub p: [f64; 3],
+}
+
+/// An object hypothesis handed to the manipulation layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectSpec {
+    /// Identifier.
+    pub id: String,
+    /// Centroid c_i (m), in the frame of the TCP stream.
+    pub centroid: [f64; 3],
+    /// Initial probability p_i(0) = g_i, in `[0, 1]`.
+    pub p0: f64,
+}
+
+/// The timestamped input streams of one run, each sorted by time (checked by [`Streams::new`]).
+#[derive(Debug, Clone, Default)]
+pub struct Streams {
+    odom: Vec<OdomSample>,
+    tcp: Vec<TcpSample>,
+}
+
+impl Streams {
+    /// Builds the streams, checking that each is in non-decreasing time order.
+    pub fn new(odom: Vec<OdomSample>, tcp: Vec<TcpSample>) -> Result<Self, String> {
+        if let Some(i) = odom.windows(2).position(|w| w[1].t_ns < w[0].t_ns) {
+            return Err(format!("odometry sample {} goes back in time", i + 1));
+        }
+        if let Some(i) = tcp.windows(2).position(|w| w[1].t_ns < w[0].t_ns) {
+            return Err(format!("TCP sample {} goes back in time", i + 1));
+        }
+        Ok(Self { odom, tcp })
+    }
+    /// Odometry samples.
+    pub fn odom(&self) -> &[OdomSample] {
+        &self.odom
+    }
+    /// TCP samples.
+    pub fn tcp(&self) -> &[TcpSample] {
+        &self.tcp
+    }
+    /// First and last sample time over all streams.
+    pub fn span(&self) -> Option<(i64, i64)> {
+        let firsts = [self.odom.first().map(|s| s.t_ns), self.tcp.first().map(|s| s.t_ns)];
+        let lasts = [self.odom.last().map(|s| s.t_ns), self.tcp.last().map(|s| s.t_ns)];
+        let t0 = firsts.iter().flatten().min().copied()?;
+        let t1 = lasts.iter().flatten().max().copied()?;
+        Some((t0, t1))
+    }
+}
+
+/// What the stages see at one tick.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Observations {
+    /// The latest odometry sample at or before this tick.
+    pub odom: Option<OdomSample>,
+    /// Whether at least one odometry sample arrived since the previous tick.
+    pub odom_new: bool,
+    /// The TCP position linearly interpolated to this tick (`None` outside the TCP stream).
+    pub tcp: Option<TcpSample>,
+}
