@@ -1,1 +1,10 @@
-//! fusion
+//! # guider-fusion
+//!
+//! Belief-layer plugins: the Synergy Map layers of the navigation phase and the end-effector
+//! probability evolution of the manipulation phase. One plugin per file, named after what it
+//! computes; each registers itself with `inventory::submit!` at the bottom of its file.
+
+pub mod eef_evolution;
+
+/// Referenced by the binary and the tests so the linker keeps this crate's registrations.
+pub fn link() {}
