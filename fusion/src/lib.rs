@@ -4,7 +4,13 @@
 //! probability evolution of the manipulation phase. One plugin per file, named after what it
 //! computes; each registers itself with `inventory::submit!` at the bottom of its file.
 
+pub mod base_layer;
+pub mod decay;
 pub mod eef_evolution;
+pub mod lazy_grid;
+pub mod motion_layer;
+pub mod synergy_layer;
+pub mod synergy_map;
 
 /// Referenced by the binary and the tests so the linker keeps this crate's registrations.
 pub fn link() {}

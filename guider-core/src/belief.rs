@@ -163,6 +163,9 @@ pub enum Output<'a> {
     Objects(&'a ObjectBelief),
     /// Kinematics.
     Kinematics(&'a Kinematics),
+    /// A grid belief that is a view over the stage's inputs (for example the point-wise maximum
+    /// of other layers): the scheduler asks [`crate::BeliefLayer::view`] for it.
+    Deferred,
 }
 
 impl Output<'_> {
@@ -173,6 +176,7 @@ impl Output<'_> {
             Output::Field(_) => PortKind::Field,
             Output::Objects(_) => PortKind::Objects,
             Output::Kinematics(_) => PortKind::Kinematics,
+            Output::Deferred => PortKind::Grid,
         }
     }
 }

@@ -35,6 +35,7 @@ use serde::Deserialize;
 use crate::error::{ConfigError, Location, ParamError};
 use crate::params::{self, Range};
 use crate::plugin::{PluginSpec, Stage};
+use crate::region::{Region, Shape};
 use crate::registry::Registry;
 
 /// Keys of a stage table that belong to the framework, not to the plugin.
@@ -110,12 +111,48 @@ pub struct Plan {
     pub area: Option<usize>,
     /// Stage index whose object belief is the object intent.
     pub objects: Option<usize>,
+    /// Regions of interest for the area readout, in config order.
+    pub regions: Vec<Region>,
 }
 
 impl Plan {
     /// The index of a stage by name.
     pub fn stage_index(&self, name: &str) -> Option<usize> {
         self.stages.iter().position(|s| s.name == name)
+    }
+
+    /// Keeps only the given stages and everything upstream of them (their transitive inputs),
+    /// in the same relative order; readouts that lose their stage become `None`. Used by the stage
+    /// commands (`guider nav` runs the area readout's upstream, `guider eef` the object readout's).
+    pub fn retain_upstream_of(&mut self, roots: &[usize]) {
+        let mut keep = vec![false; self.stages.len()];
+        let mut stack: Vec<usize> = roots.to_vec();
+        while let Some(i) = stack.pop() {
+            if i < keep.len() && !keep[i] {
+                keep[i] = true;
+                stack.extend(self.stages[i].inputs.iter().flat_map(|(_, f)| f.iter().copied()));
+            }
+        }
+        let mut new_index = vec![usize::MAX; self.stages.len()];
+        let mut next = 0;
+        for (i, k) in keep.iter().enumerate() {
+            if *k {
+                new_index[i] = next;
+                next += 1;
+            }
+        }
+        let old = std::mem::take(&mut self.stages);
+        for (i, mut st) in old.into_iter().enumerate() {
+            if keep[i] {
+                for (_, from) in &mut st.inputs {
+                    from.iter_mut().for_each(|j| *j = new_index[*j]);
+                }
+                self.stages.push(st);
+            }
+        }
+        let remap = |r: Option<usize>| r.and_then(|i| (new_index[i] != usize::MAX).then(|| new_index[i]));
+        self.area = remap(self.area);
+        self.objects = remap(self.objects);
     }
 
     /// A human-readable account of the resolved pipeline and its execution order.
@@ -349,6 +386,17 @@ struct EventCfg {
 struct ReadoutCfg {
     area: Option<String>,
     objects: Option<String>,
+    #[serde(default)]
+    regions: Vec<RegionCfg>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RegionCfg {
+    name: String,
+    #[serde(rename = "box")]
+    bbox: Option<[f64; 4]>,
+    polygon: Option<Vec<[f64; 2]>>,
 }
 
 fn section<T: serde::de::DeserializeOwned>(
@@ -391,6 +439,29 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         .check("object_max_extent", map.object_max_extent)
         .map_err(|e| cx.param("map", e))?;
     let readout: ReadoutCfg = section(&cx, &mut top, "readout")?;
+    let mut regions = Vec::new();
+    for (i, r) in readout.regions.iter().enumerate() {
+        let key = format!("readout.regions[{i}]");
+        let shape = match (&r.bbox, &r.polygon) {
+            (Some(b), None) => {
+                if !(b.iter().all(|v| v.is_finite()) && b[0] < b[2] && b[1] < b[3]) {
+                    return Err(cx.err(format!("{key}.box"), "expected finite [x_min, y_min, x_max, y_max] with x_min < x_max and y_min < y_max"));
+                }
+                Shape::Box(*b)
+            }
+            (None, Some(p)) => {
+                if p.len() < 3 || !p.iter().flatten().all(|v| v.is_finite()) {
+                    return Err(cx.err(format!("{key}.polygon"), "expected at least 3 finite [x, y] vertices"));
+                }
+                Shape::Polygon(p.clone())
+            }
+            _ => return Err(cx.err(key, "give exactly one of `box` or `polygon`")),
+        };
+        if regions.iter().any(|q: &Region| q.name == r.name) {
+            return Err(cx.err(format!("{key}.name"), format!("region name `{}` is used twice", r.name)));
+        }
+        regions.push(Region { name: r.name.clone(), shape });
+    }
 
     // Events: built-ins, then configured ones in name order.
     let mut events = vec![
@@ -627,5 +698,6 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         stages,
         area,
         objects,
+        regions,
     })
 }

@@ -19,6 +19,7 @@ pub mod grid;
 pub mod observation;
 pub mod params;
 pub mod plugin;
+pub mod region;
 pub mod registry;
 pub mod schedule;
 
@@ -28,7 +29,8 @@ pub use error::{ConfigError, Location, ParamError, RunError, StageError};
 pub use grid::{CellClass, GridGeometry, MapContext, OccupancyGrid};
 pub use observation::{ObjectSpec, Observations, OdomSample, Streams, TcpSample};
 pub use params::{ParamSpec, Range};
-pub use plugin::{BeliefLayer, Cue, Inputs, PluginSpec, PortSpec, SetupContext, Stage, TickContext};
+pub use plugin::{BeliefLayer, Cue, Handle, Inputs, PluginSpec, PortSpec, SetupContext, Stage, TickContext};
+pub use region::{Region, RegionIndex, RegionReadout, Shape};
 pub use registry::Registry;
 pub use schedule::{Pipeline, TickReport};
 

@@ -33,61 +33,96 @@ impl<'a> SetupContext<'a> {
     }
 }
 
+/// One upstream output as handed to a stage: borrowed from the upstream stage, or a view built
+/// over that stage's own inputs.
+pub enum Handle<'a> {
+    /// A borrowed output.
+    Out(Output<'a>),
+    /// A grid view (see [`BeliefLayer::view`]).
+    View(Box<dyn GridBelief + 'a>),
+}
+
+impl Handle<'_> {
+    /// The output this handle stands for.
+    pub fn output(&self) -> Output<'_> {
+        match self {
+            Handle::Out(o) => *o,
+            Handle::View(v) => Output::Grid(v.as_ref()),
+        }
+    }
+    /// The grid belief, if this is one.
+    pub fn grid(&self) -> Option<&dyn GridBelief> {
+        match self.output() {
+            Output::Grid(g) => Some(g),
+            _ => None,
+        }
+    }
+}
+
 /// The outputs wired into a stage's input ports, in the order of its [`PortSpec`]s.
 pub struct Inputs<'a> {
-    pub(crate) ports: Vec<(&'static str, Vec<Output<'a>>)>,
+    pub(crate) ports: Vec<(&'static str, Vec<Handle<'a>>)>,
 }
 
 impl<'a> Inputs<'a> {
-    fn port(&self, name: &str) -> Result<&[Output<'a>], StageError> {
+    /// No inputs.
+    pub fn empty() -> Self {
+        Self { ports: Vec::new() }
+    }
+    fn port(&self, name: &str) -> Result<&[Handle<'a>], StageError> {
         self.ports
             .iter()
             .find(|(n, _)| *n == name)
             .map(|(_, v)| v.as_slice())
             .ok_or_else(|| StageError::msg(format!("input port `{name}` is not wired")))
     }
-    fn one(&self, name: &str) -> Result<Output<'a>, StageError> {
+    fn one(&self, name: &str) -> Result<Output<'_>, StageError> {
         match self.port(name)? {
-            [o] => Ok(*o),
+            [o] => Ok(o.output()),
             v => Err(StageError::msg(format!("input port `{name}` takes one stage, got {}", v.len()))),
         }
+    }
+    /// Every grid wired into a port, without allocating (non-grid handles are skipped; the loader
+    /// has checked the kinds).
+    pub fn grid_iter<'s>(&'s self, name: &'s str) -> impl Iterator<Item = &'s dyn GridBelief> + 's {
+        self.ports
+            .iter()
+            .filter(move |(n, _)| *n == name)
+            .flat_map(|(_, v)| v.iter().filter_map(|h| h.grid()))
     }
     fn wrong(name: &str, want: PortKind, got: PortKind) -> StageError {
         StageError::msg(format!("input `{name}`: expected {}, got {}", want.name(), got.name()))
     }
     /// A grid belief input.
-    pub fn grid(&self, name: &str) -> Result<&'a dyn GridBelief, StageError> {
+    pub fn grid(&self, name: &str) -> Result<&dyn GridBelief, StageError> {
         match self.one(name)? {
             Output::Grid(g) => Ok(g),
             o => Err(Self::wrong(name, PortKind::Grid, o.kind())),
         }
     }
     /// Every grid belief wired into a many-port.
-    pub fn grids(&self, name: &str) -> Result<Vec<&'a dyn GridBelief>, StageError> {
+    pub fn grids(&self, name: &str) -> Result<Vec<&dyn GridBelief>, StageError> {
         self.port(name)?
             .iter()
-            .map(|o| match o {
-                Output::Grid(g) => Ok(*g),
-                o => Err(Self::wrong(name, PortKind::Grid, o.kind())),
-            })
+            .map(|h| h.grid().ok_or_else(|| Self::wrong(name, PortKind::Grid, h.output().kind())))
             .collect()
     }
     /// An evidence-field input.
-    pub fn field(&self, name: &str) -> Result<&'a SparseField, StageError> {
+    pub fn field(&self, name: &str) -> Result<&SparseField, StageError> {
         match self.one(name)? {
             Output::Field(f) => Ok(f),
             o => Err(Self::wrong(name, PortKind::Field, o.kind())),
         }
     }
     /// An object-belief input.
-    pub fn objects(&self, name: &str) -> Result<&'a ObjectBelief, StageError> {
+    pub fn objects(&self, name: &str) -> Result<&ObjectBelief, StageError> {
         match self.one(name)? {
             Output::Objects(f) => Ok(f),
             o => Err(Self::wrong(name, PortKind::Objects, o.kind())),
         }
     }
     /// A kinematics input.
-    pub fn kinematics(&self, name: &str) -> Result<&'a Kinematics, StageError> {
+    pub fn kinematics(&self, name: &str) -> Result<&Kinematics, StageError> {
         match self.one(name)? {
             Output::Kinematics(k) => Ok(k),
             o => Err(Self::wrong(name, PortKind::Kinematics, o.kind())),
@@ -131,6 +166,12 @@ pub trait BeliefLayer: Send {
     fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError>;
     /// The current belief.
     fn belief(&self) -> Output<'_>;
+    /// For a layer whose [`belief`](Self::belief) is [`Output::Deferred`]: the belief as a view
+    /// over its inputs (for example the point-wise maximum of other layers), so that no map-sized
+    /// copy is made per update.
+    fn view<'a>(&'a self, _inputs: Inputs<'a>) -> Option<Box<dyn GridBelief + 'a>> {
+        None
+    }
 }
 
 /// A built stage.
@@ -154,11 +195,17 @@ impl Stage {
             Stage::Layer(l) => l.advance(ctx),
         }
     }
-    /// The stage's output.
+    /// The stage's own output ([`Output::Deferred`] for a view layer).
     pub fn output(&self) -> Output<'_> {
         match self {
             Stage::Cue(c) => c.evidence(),
             Stage::Layer(l) => l.belief(),
+        }
+    }
+    pub(crate) fn view<'a>(&'a self, inputs: Inputs<'a>) -> Option<Box<dyn GridBelief + 'a>> {
+        match self {
+            Stage::Cue(_) => None,
+            Stage::Layer(l) => l.view(inputs),
         }
     }
 }

@@ -11,11 +11,11 @@
 //! Everything is single-threaded and ordered, so the same inputs and config give the same bits
 //! whatever the machine's thread count.
 
-use crate::config::{EventKind, Plan};
+use crate::config::{EventKind, Plan, PlannedStage};
 use crate::error::{RunError, StageError};
 use crate::grid::MapContext;
 use crate::observation::{ObjectSpec, Observations, Streams, TcpSample};
-use crate::plugin::{Inputs, SetupContext, TickContext};
+use crate::plugin::{Handle, Inputs, SetupContext, TickContext};
 use crate::belief::Output;
 
 /// What happened at one tick, handed to the run's observer.
@@ -48,9 +48,9 @@ impl Pipeline {
         &self.plan
     }
 
-    /// The output of stage `i` (execution order).
-    pub fn output(&self, i: usize) -> Output<'_> {
-        self.plan.stages[i].stage.output()
+    /// The output of stage `i` (execution order), views resolved.
+    pub fn handle(&self, i: usize) -> Handle<'_> {
+        handle(&self.plan.stages, i)
     }
 
     /// Hands the static context to every stage.
@@ -127,13 +127,7 @@ impl Pipeline {
                 }
                 let (done, rest) = self.plan.stages.split_at_mut(i);
                 let me = &mut rest[0];
-                let inputs = Inputs {
-                    ports: me
-                        .inputs
-                        .iter()
-                        .map(|(port, from)| (*port, from.iter().map(|&j| done[j].stage.output()).collect()))
-                        .collect(),
-                };
+                let inputs = inputs_of(done, &me.inputs);
                 let ctx = TickContext { tick: k, t_ns: t, dt_ns: dt, obs: &obs, inputs: &inputs };
                 me.stage.fire(&ctx).map_err(|mut e| {
                     e.stage = me.name.clone();
@@ -144,6 +138,31 @@ impl Pipeline {
             observe(&report, self)?;
         }
         Ok(n_ticks)
+    }
+}
+
+/// The inputs of a stage wired to `wiring`, all of them earlier in `stages`.
+fn inputs_of<'a>(stages: &'a [PlannedStage], wiring: &[(&'static str, Vec<usize>)]) -> Inputs<'a> {
+    Inputs {
+        ports: wiring
+            .iter()
+            .map(|(port, from)| (*port, from.iter().map(|&j| handle(stages, j)).collect()))
+            .collect(),
+    }
+}
+
+/// The output of `stages[i]`, building its view over its own inputs when it is deferred.
+fn handle(stages: &[PlannedStage], i: usize) -> Handle<'_> {
+    let s = &stages[i];
+    match s.stage.output() {
+        Output::Deferred => {
+            let inputs = inputs_of(&stages[..i], &s.inputs);
+            match s.stage.view(inputs) {
+                Some(v) => Handle::View(v),
+                None => Handle::Out(Output::Deferred),
+            }
+        }
+        o => Handle::Out(o),
     }
 }
 

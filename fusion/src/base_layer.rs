@@ -1,0 +1,282 @@
+//! `nav.base_layer`: the base belief layer B_base (paper §"Navigation Phase: Area Intent
+//! Representation", the initialisation cases and the inflation/decay rules).
+//!
+//! Initialisation: 0.02 for free cells, 0 for unknown, 1 for occupied. Free cells within r_infl
+//! of an object cell (see `[map] object_max_extent` for which occupied cells are objects) are
+//! linearly inflated from `infl_max` = 0.6 next to the object to `infl_min` = 0.2 at r_infl
+//! (distance between cell centres). At each layer update free cells decay by γ_base,free and
+//! inflated (object-region) cells by γ_base,obj; occupied and unknown cells keep their value.
+//!
+//! The layer only ever decays, so its state is analytic: `B(n) = B(0)·γ_c^n` for the cell's
+//! class c. A layer update costs O(1) whatever the map size.
+
+use guider_core::{
+    params, BeliefLayer, CellClass, GridBelief, GridGeometry, MapContext, Output, ParamError,
+    ParamSpec, Peak, PluginSpec, PortKind, Range, SetupContext, Stage, StageError, TickContext,
+};
+use serde::Deserialize;
+
+use crate::decay::DecayReading;
+
+/// Parameters of `nav.base_layer`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaseLayerConfig {
+    /// B_base(x,y,0) on free cells; unit 1; default 0.02; range [0, 1].
+    pub free_init: f64,
+    /// B_base(x,y,0) on unknown cells; unit 1; default 0; range [0, 1].
+    pub unknown_init: f64,
+    /// B_base(x,y,0) on occupied cells; unit 1; default 1; range [0, 1].
+    pub occupied_init: f64,
+    /// γ_base,free: free-space decay per layer update; unit 1; default 0.55; range (0, 1].
+    pub gamma_free: f64,
+    /// γ_base,obj: object-region decay per layer update; unit 1; default 0.50; range (0, 1].
+    pub gamma_obj: f64,
+    /// r_infl: inflation radius around object cells; m; default 0.75; range [0, inf).
+    pub r_infl: f64,
+    /// Upper end of the inflation band, next to the object; unit 1; default 0.6; range [0, 1].
+    pub infl_max: f64,
+    /// Lower end of the inflation band, at r_infl; unit 1; default 0.2; range [0, infl_max].
+    pub infl_min: f64,
+    /// Whether walls (large occupied components) are inflated too; default false.
+    pub inflate_walls: bool,
+    /// How γ is read: `retain` (B ← γB) or `lose` (B ← (1−γ)B); default `retain`.
+    pub decay_reading: DecayReading,
+}
+
+impl Default for BaseLayerConfig {
+    fn default() -> Self {
+        Self {
+            free_init: 0.02,
+            unknown_init: 0.0,
+            occupied_init: 1.0,
+            gamma_free: 0.55,
+            gamma_obj: 0.50,
+            r_infl: 0.75,
+            infl_max: 0.6,
+            infl_min: 0.2,
+            inflate_walls: false,
+            decay_reading: DecayReading::Retain,
+        }
+    }
+}
+
+impl BaseLayerConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::UNIT.check("free_init", self.free_init)?;
+        Range::UNIT.check("unknown_init", self.unknown_init)?;
+        Range::UNIT.check("occupied_init", self.occupied_init)?;
+        Range::UNIT_OPEN_CLOSED.check("gamma_free", self.gamma_free)?;
+        Range::UNIT_OPEN_CLOSED.check("gamma_obj", self.gamma_obj)?;
+        Range::NON_NEGATIVE.check("r_infl", self.r_infl)?;
+        Range::UNIT.check("infl_max", self.infl_max)?;
+        Range::new(0.0, true, self.infl_max, true).check("infl_min", self.infl_min)?;
+        if self.decay_reading == DecayReading::Lose {
+            Range::new(0.0, true, 1.0, false).check("gamma_free", self.gamma_free)?;
+            Range::new(0.0, true, 1.0, false).check("gamma_obj", self.gamma_obj)?;
+        }
+        Ok(())
+    }
+}
+
+const STATIC: u8 = 0;
+const FREE: u8 = 1;
+const REGION: u8 = 2;
+
+/// The base layer's state: initial values, class per cell and the update count.
+#[derive(Debug, Clone)]
+pub struct BaseLayer {
+    geom: GridGeometry,
+    b0: Vec<f32>,
+    class: Vec<u8>,
+    retention: [f64; 3],
+    /// γ_c^n per class at the current update n.
+    current: [f64; 3],
+    n: u32,
+    /// Per class, the eligible (non-occupied) cell with the highest initial value, lowest index.
+    best: [Option<(usize, f32)>; 3],
+}
+
+impl BaseLayer {
+    /// Initialises B_base from the map.
+    pub fn new(cfg: &BaseLayerConfig, map: &MapContext) -> Self {
+        let geom = *map.geometry();
+        let mut b0 = vec![0.0f32; geom.len()];
+        let mut class = vec![STATIC; geom.len()];
+        for (i, c) in map.classes.iter().enumerate() {
+            b0[i] = match c {
+                CellClass::Free => {
+                    class[i] = FREE;
+                    cfg.free_init as f32
+                }
+                CellClass::Unknown => cfg.unknown_init as f32,
+                CellClass::Wall | CellClass::Object => cfg.occupied_init as f32,
+            };
+        }
+        // Linear inflation around object cells, from infl_max at distance 0 to infl_min at r_infl.
+        let res = geom.resolution;
+        let reach = (cfg.r_infl / res).floor() as i64;
+        for src in 0..geom.len() {
+            let inflates = match map.classes[src] {
+                CellClass::Object => true,
+                CellClass::Wall => cfg.inflate_walls,
+                _ => false,
+            };
+            if !inflates || cfg.r_infl <= 0.0 {
+                continue;
+            }
+            let (r, c) = ((src / geom.width) as i64, (src % geom.width) as i64);
+            // Interior cells add nothing beyond their boundary neighbours.
+            if is_interior(map, r, c) {
+                continue;
+            }
+            for dr in -reach..=reach {
+                for dc in -reach..=reach {
+                    let (nr, nc) = (r + dr, c + dc);
+                    if nr < 0 || nc < 0 || nr >= geom.height as i64 || nc >= geom.width as i64 {
+                        continue;
+                    }
+                    let d = ((dr * dr + dc * dc) as f64).sqrt() * res;
+                    if d > cfg.r_infl + 1e-12 {
+                        continue;
+                    }
+                    let n = nr as usize * geom.width + nc as usize;
+                    if map.classes[n] != CellClass::Free {
+                        continue;
+                    }
+                    let v = (cfg.infl_max - (cfg.infl_max - cfg.infl_min) * d / cfg.r_infl) as f32;
+                    if class[n] != REGION || v > b0[n] {
+                        b0[n] = v;
+                        class[n] = REGION;
+                    }
+                }
+            }
+        }
+        let mut best: [Option<(usize, f32)>; 3] = [None; 3];
+        for i in 0..geom.len() {
+            if map.occupied(i) {
+                continue;
+            }
+            let slot = &mut best[class[i] as usize];
+            if slot.is_none_or(|(_, v)| b0[i] > v) {
+                *slot = Some((i, b0[i]));
+            }
+        }
+        let retention = [
+            1.0,
+            cfg.decay_reading.retention(cfg.gamma_free),
+            cfg.decay_reading.retention(cfg.gamma_obj),
+        ];
+        Self { geom, b0, class, retention, current: [1.0; 3], n: 0, best }
+    }
+
+    /// One layer update: free and object-region cells decay once.
+    pub fn update(&mut self) {
+        self.n += 1;
+        for c in 0..3 {
+            self.current[c] = self.retention[c].powi(self.n as i32);
+        }
+    }
+
+    /// Number of updates so far.
+    pub fn updates(&self) -> u32 {
+        self.n
+    }
+
+    /// The value of a cell now.
+    #[inline]
+    pub fn value(&self, cell: usize) -> f32 {
+        (self.b0[cell] as f64 * self.current[self.class[cell] as usize]) as f32
+    }
+
+    /// The initial value B_base(x,y,0) of a cell.
+    pub fn initial(&self, cell: usize) -> f32 {
+        self.b0[cell]
+    }
+}
+
+fn is_interior(map: &MapContext, r: i64, c: i64) -> bool {
+    let g = map.geometry();
+    for (dr, dc) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+        let (nr, nc) = (r + dr, c + dc);
+        if nr < 0 || nc < 0 || nr >= g.height as i64 || nc >= g.width as i64 {
+            return false;
+        }
+        if !map.occupied(nr as usize * g.width + nc as usize) {
+            return false;
+        }
+    }
+    true
+}
+
+impl GridBelief for BaseLayer {
+    fn geometry(&self) -> &GridGeometry {
+        &self.geom
+    }
+    fn value(&self, cell: usize) -> f32 {
+        BaseLayer::value(self, cell)
+    }
+    fn peak(&self) -> Option<Peak> {
+        self.best.iter().fold(None, |acc, b| {
+            Peak::best(acc, b.map(|(cell, _)| Peak { cell, value: self.value(cell) }))
+        })
+    }
+    fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
+        // Not on a hot path: a plain scan.
+        out.extend((0..self.geom.len() as u32).filter(|&c| self.value(c as usize) >= threshold));
+    }
+}
+
+/// The plugin adapter.
+struct BaseLayerStage {
+    cfg: BaseLayerConfig,
+    layer: Option<BaseLayer>,
+}
+
+impl BeliefLayer for BaseLayerStage {
+    fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
+        self.layer = Some(BaseLayer::new(&self.cfg, ctx.require_map()?));
+        Ok(())
+    }
+    fn advance(&mut self, _ctx: &TickContext<'_>) -> Result<(), StageError> {
+        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update();
+        Ok(())
+    }
+    fn belief(&self) -> Output<'_> {
+        match &self.layer {
+            Some(l) => Output::Grid(l),
+            None => Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<Stage, ParamError> {
+    let cfg: BaseLayerConfig = params::parse(t)?;
+    cfg.validate()?;
+    Ok(Stage::Layer(Box::new(BaseLayerStage { cfg, layer: None })))
+}
+
+guider_core::inventory::submit! {
+    PluginSpec {
+        name: "nav.base_layer",
+        description: "Base belief layer B_base: map prior with linear object inflation, decaying per update",
+        paper: "Navigation Phase: Area Intent Representation (B_base initialisation, inflation, decay)",
+        params: &[
+            ParamSpec { key: "free_init", symbol: "B_base(free,0)", unit: "1", default: "0.02", range: "[0, 1]", doc: "initial belief of free cells" },
+            ParamSpec { key: "unknown_init", symbol: "B_base(unknown,0)", unit: "1", default: "0.0", range: "[0, 1]", doc: "initial belief of unknown cells" },
+            ParamSpec { key: "occupied_init", symbol: "B_base(occupied,0)", unit: "1", default: "1.0", range: "[0, 1]", doc: "initial belief of occupied cells (never decays)" },
+            ParamSpec { key: "gamma_free", symbol: "γ_base,free", unit: "1", default: "0.55", range: "(0, 1]", doc: "free-space decay per layer update" },
+            ParamSpec { key: "gamma_obj", symbol: "γ_base,obj", unit: "1", default: "0.50", range: "(0, 1]", doc: "object-region decay per layer update" },
+            ParamSpec { key: "r_infl", symbol: "r_infl", unit: "m", default: "0.75", range: "[0, inf)", doc: "inflation radius around object cells" },
+            ParamSpec { key: "infl_max", symbol: "-", unit: "1", default: "0.6", range: "[0, 1]", doc: "inflated belief next to an object" },
+            ParamSpec { key: "infl_min", symbol: "-", unit: "1", default: "0.2", range: "[0, infl_max]", doc: "inflated belief at r_infl" },
+            ParamSpec { key: "inflate_walls", symbol: "-", unit: "bool", default: "false", range: "true | false", doc: "inflate large occupied components too" },
+            ParamSpec { key: "decay_reading", symbol: "-", unit: "-", default: "\"retain\"", range: "\"retain\" | \"lose\"", doc: "B ← γB (retain) or B ← (1−γ)B (lose)" },
+        ],
+        inputs: &[],
+        output: PortKind::Grid,
+        build,
+        module: module_path!(),
+    }
+}

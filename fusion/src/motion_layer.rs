@@ -1,0 +1,166 @@
+//! `nav.motion_layer`: the motion evidence layer B_motion (paper §"Navigation Phase": decay by
+//! γ_decay between updates, then `B_motion ← clip(B_motion + λẼ, 0, 1)`).
+//!
+//! At each layer update every cell decays once (`B ← γ_decay·B`) and the cells carrying motion
+//! evidence Ẽ (input `evidence`, from `nav.motion_evidence`) are raised by λẼ and clipped to
+//! [0, 1]. Stored lazily ([`LazyDecayGrid`]), so an update costs the cells Ẽ touches.
+
+use guider_core::{
+    params, BeliefLayer, GridBelief, GridGeometry, Output, ParamError, ParamSpec, Peak, PluginSpec,
+    PortKind, PortSpec, Range, SetupContext, SparseField, Stage, StageError, TickContext,
+};
+use serde::Deserialize;
+
+use crate::decay::DecayReading;
+use crate::lazy_grid::LazyDecayGrid;
+
+/// Parameters of `nav.motion_layer`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionLayerConfig {
+    /// γ_decay: motion-layer decay per layer update; unit 1; default 0.25; range (0, 1].
+    pub gamma_decay: f64,
+    /// λ: motion blend factor; unit 1; default 0.40; range [0, 1].
+    pub lambda: f64,
+    /// How γ is read: `retain` (B ← γB) or `lose` (B ← (1−γ)B); default `retain`.
+    pub decay_reading: DecayReading,
+}
+
+impl Default for MotionLayerConfig {
+    fn default() -> Self {
+        Self { gamma_decay: 0.25, lambda: 0.40, decay_reading: DecayReading::Retain }
+    }
+}
+
+impl MotionLayerConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::UNIT_OPEN_CLOSED.check("gamma_decay", self.gamma_decay)?;
+        Range::UNIT.check("lambda", self.lambda)?;
+        if self.decay_reading == DecayReading::Lose {
+            Range::new(0.0, true, 1.0, false).check("gamma_decay", self.gamma_decay)?;
+        }
+        Ok(())
+    }
+}
+
+/// B_motion.
+#[derive(Debug, Clone)]
+pub struct MotionLayer {
+    grid: LazyDecayGrid,
+    lambda: f32,
+}
+
+impl MotionLayer {
+    /// A zero layer; `eligible[i]` says whether cell i counts for the peak (not occupied).
+    pub fn new(cfg: &MotionLayerConfig, geom: GridGeometry, eligible: Vec<bool>) -> Self {
+        let gamma = cfg.decay_reading.retention(cfg.gamma_decay);
+        Self { grid: LazyDecayGrid::new(geom, gamma, eligible), lambda: cfg.lambda as f32 }
+    }
+
+    /// One layer update: decay, then add λẼ and clip.
+    pub fn update(&mut self, evidence: &SparseField) {
+        self.grid.begin_update();
+        for (&c, &e) in evidence.cells.iter().zip(&evidence.values) {
+            let c = c as usize;
+            let v = (self.grid.value(c) + self.lambda * e).clamp(0.0, 1.0);
+            self.grid.set(c, v);
+        }
+    }
+}
+
+impl GridBelief for MotionLayer {
+    fn geometry(&self) -> &GridGeometry {
+        self.grid.geometry()
+    }
+    fn value(&self, cell: usize) -> f32 {
+        self.grid.value(cell)
+    }
+    fn peak(&self) -> Option<Peak> {
+        self.grid.peak()
+    }
+    fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
+        self.grid.candidates_at_least(threshold, out)
+    }
+}
+
+struct MotionLayerStage {
+    cfg: MotionLayerConfig,
+    layer: Option<MotionLayer>,
+}
+
+impl BeliefLayer for MotionLayerStage {
+    fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
+        let map = ctx.require_map()?;
+        let eligible = (0..map.geometry().len()).map(|i| !map.occupied(i)).collect();
+        self.layer = Some(MotionLayer::new(&self.cfg, *map.geometry(), eligible));
+        Ok(())
+    }
+    fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+        let e = ctx.inputs.field("evidence")?;
+        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update(e);
+        Ok(())
+    }
+    fn belief(&self) -> Output<'_> {
+        match &self.layer {
+            Some(l) => Output::Grid(l),
+            None => Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<Stage, ParamError> {
+    let cfg: MotionLayerConfig = params::parse(t)?;
+    cfg.validate()?;
+    Ok(Stage::Layer(Box::new(MotionLayerStage { cfg, layer: None })))
+}
+
+guider_core::inventory::submit! {
+    PluginSpec {
+        name: "nav.motion_layer",
+        description: "Motion layer B_motion: decay by γ_decay, then B ← clip(B + λẼ, 0, 1)",
+        paper: "Navigation Phase: motion evidence layer update",
+        params: &[
+            ParamSpec { key: "gamma_decay", symbol: "γ_decay", unit: "1", default: "0.25", range: "(0, 1]", doc: "motion-layer decay per layer update" },
+            ParamSpec { key: "lambda", symbol: "λ", unit: "1", default: "0.40", range: "[0, 1]", doc: "motion blend factor" },
+            ParamSpec { key: "decay_reading", symbol: "-", unit: "-", default: "\"retain\"", range: "\"retain\" | \"lose\"", doc: "B ← γB (retain) or B ← (1−γ)B (lose)" },
+        ],
+        inputs: &[PortSpec { name: "evidence", kind: PortKind::Field, many: false, doc: "motion evidence Ẽ" }],
+        output: PortKind::Grid,
+        build,
+        module: module_path!(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_update_from_zero_is_lambda_times_alpha() {
+        let g = GridGeometry { width: 10, height: 1, resolution: 0.05, origin: [0.0, 0.0] };
+        let mut m = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; 10]);
+        // Ẽ = α_3 · E = 0.85 · 1 at the τ = 30 s point.
+        let f = SparseField { cells: vec![4], values: vec![0.85] };
+        m.update(&f);
+        assert!((m.value(4) - 0.34).abs() < 1e-7, "0.85 · 0.40 = 0.34, got {}", m.value(4));
+        // Second update with the same evidence: 0.25 · 0.34 + 0.34 = 0.425.
+        m.update(&f);
+        assert!((m.value(4) - 0.425).abs() < 1e-7);
+        // No evidence: decay only, 0.425 · 0.25.
+        m.update(&SparseField::default());
+        assert!((m.value(4) - 0.10625).abs() < 1e-7);
+        assert_eq!(m.peak().unwrap().cell, 4);
+    }
+
+    #[test]
+    fn clipped_at_one() {
+        let g = GridGeometry { width: 2, height: 1, resolution: 0.05, origin: [0.0, 0.0] };
+        let cfg = MotionLayerConfig { lambda: 1.0, gamma_decay: 1.0, ..Default::default() };
+        let mut m = MotionLayer::new(&cfg, g, vec![true; 2]);
+        let f = SparseField { cells: vec![1], values: vec![0.7] };
+        m.update(&f);
+        m.update(&f);
+        assert_eq!(m.value(1), 1.0);
+    }
+}

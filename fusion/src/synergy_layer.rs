@@ -1,0 +1,300 @@
+//! `nav.synergy_layer`: the synergy layer B_syn (paper §"Navigation Phase": seeds where
+//! B_base ≥ 0.2 and B_motion ≥ β, BFS flood fill up to r_syn with the reset / increment / cap rule,
+//! decay by γ_syn between updates).
+//!
+//! At each layer update every cell decays once (`B ← γ_syn·B`); then every cell reached from a
+//! seed is visited once:
+//! `B ← η_0` if `B < η_lb`, else `B ← min(B + η_inc, η_cap)`.
+//! The flood from a seed is a breadth-first search over 8-connected cells whose centres lie within
+//! r_syn of the seed's centre; with `flood_through_occupied = false` it does not enter occupied
+//! cells (the seed itself may be one). A cell reached from several seeds is visited once per
+//! update. Which occupied cells may seed is `seed_on_occupied` (see `docs/paper-notes.md`).
+
+use guider_core::{
+    params, BeliefLayer, CellClass, GridBelief, GridGeometry, MapContext, Output, ParamError,
+    ParamSpec, Peak, PluginSpec, PortKind, PortSpec, Range, SetupContext, Stage, StageError,
+    TickContext,
+};
+use serde::Deserialize;
+
+use crate::decay::DecayReading;
+use crate::lazy_grid::LazyDecayGrid;
+
+/// Which occupied cells may seed the flood.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OccupiedSeeds {
+    /// No occupied cell seeds.
+    None,
+    /// Object cells (small occupied components) seed; walls do not.
+    Objects,
+    /// Every occupied cell seeds (the literal rule).
+    All,
+}
+
+/// Parameters of `nav.synergy_layer`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SynergyLayerConfig {
+    /// β: motion evidence threshold for a seed; unit 1; default 0.01; range [1e-6, 1].
+    pub beta: f64,
+    /// Base-layer threshold for a seed (B_base ≥ 0.2); unit 1; default 0.2; range [0, 1].
+    pub base_threshold: f64,
+    /// r_syn: synergy radius; m; default 0.15; range [0, inf).
+    pub r_syn: f64,
+    /// γ_syn: synergy-layer decay per layer update; unit 1; default 0.75; range (0, 1].
+    pub gamma_syn: f64,
+    /// η_lb: synergy lower bound; unit 1; default 0.60; range [0, η_0].
+    pub eta_lb: f64,
+    /// η_0: synergy reset value; unit 1; default 0.70; range [η_lb, η_cap].
+    pub eta0: f64,
+    /// η_inc: synergy increment; unit 1; default 0.05; range [0, 1].
+    pub eta_inc: f64,
+    /// η_cap: synergy cap; unit 1; default 0.90; range [η_0, 1].
+    pub eta_cap: f64,
+    /// Which occupied cells may seed: `none`, `objects`, `all`; default `objects`.
+    pub seed_on_occupied: OccupiedSeeds,
+    /// Whether the flood enters occupied cells; default false.
+    pub flood_through_occupied: bool,
+    /// How γ is read: `retain` (B ← γB) or `lose` (B ← (1−γ)B); default `retain`.
+    pub decay_reading: DecayReading,
+}
+
+impl Default for SynergyLayerConfig {
+    fn default() -> Self {
+        Self {
+            beta: 0.01,
+            base_threshold: 0.2,
+            r_syn: 0.15,
+            gamma_syn: 0.75,
+            eta_lb: 0.60,
+            eta0: 0.70,
+            eta_inc: 0.05,
+            eta_cap: 0.90,
+            seed_on_occupied: OccupiedSeeds::Objects,
+            flood_through_occupied: false,
+            decay_reading: DecayReading::Retain,
+        }
+    }
+}
+
+impl SynergyLayerConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::new(1e-6, true, 1.0, true).check("beta", self.beta)?;
+        Range::UNIT.check("base_threshold", self.base_threshold)?;
+        Range::NON_NEGATIVE.check("r_syn", self.r_syn)?;
+        Range::UNIT_OPEN_CLOSED.check("gamma_syn", self.gamma_syn)?;
+        Range::UNIT.check("eta_cap", self.eta_cap)?;
+        Range::new(0.0, true, self.eta_cap, true).check("eta0", self.eta0)?;
+        Range::new(0.0, true, self.eta0, true).check("eta_lb", self.eta_lb)?;
+        Range::UNIT.check("eta_inc", self.eta_inc)?;
+        if self.decay_reading == DecayReading::Lose {
+            Range::new(0.0, true, 1.0, false).check("gamma_syn", self.gamma_syn)?;
+        }
+        Ok(())
+    }
+}
+
+/// B_syn with its flood-fill machinery.
+#[derive(Debug, Clone)]
+pub struct SynergyLayer {
+    cfg: SynergyLayerConfig,
+    grid: LazyDecayGrid,
+    classes: Vec<CellClass>,
+    /// Update number at which each cell was last visited.
+    visited: Vec<u32>,
+    update: u32,
+    reach: i64,
+    local: Vec<u32>,
+    seed_count: u32,
+    queue: Vec<(i64, i64)>,
+    candidates: Vec<u32>,
+}
+
+impl SynergyLayer {
+    /// A zero layer on the map's grid.
+    pub fn new(cfg: &SynergyLayerConfig, map: &MapContext) -> Self {
+        let geom = *map.geometry();
+        let eligible = (0..geom.len()).map(|i| !map.occupied(i)).collect();
+        let gamma = cfg.decay_reading.retention(cfg.gamma_syn);
+        let reach = (cfg.r_syn / geom.resolution + 1e-9).floor() as i64;
+        let side = (2 * reach + 1) as usize;
+        Self {
+            cfg: cfg.clone(),
+            grid: LazyDecayGrid::new(geom, gamma, eligible),
+            classes: map.classes.clone(),
+            visited: vec![0; geom.len()],
+            update: 0,
+            reach,
+            local: vec![0; side * side],
+            seed_count: 0,
+            queue: Vec::new(),
+            candidates: Vec::new(),
+        }
+    }
+
+    fn may_seed(&self, cell: usize) -> bool {
+        match (self.classes[cell], self.cfg.seed_on_occupied) {
+            (CellClass::Wall, OccupiedSeeds::All) => true,
+            (CellClass::Object, OccupiedSeeds::All | OccupiedSeeds::Objects) => true,
+            (CellClass::Wall | CellClass::Object, _) => false,
+            _ => true,
+        }
+    }
+
+    fn occupied(&self, cell: usize) -> bool {
+        matches!(self.classes[cell], CellClass::Wall | CellClass::Object)
+    }
+
+    /// The seeds for given base and motion layers, in increasing index order.
+    pub fn seeds(&mut self, base: &dyn GridBelief, motion: &dyn GridBelief) -> Vec<u32> {
+        self.candidates.clear();
+        motion.candidates_at_least(self.cfg.beta as f32, &mut self.candidates);
+        let (beta, th) = (self.cfg.beta as f32, self.cfg.base_threshold as f32);
+        self.candidates
+            .iter()
+            .copied()
+            .filter(|&c| {
+                let c = c as usize;
+                motion.value(c) >= beta && base.value(c) >= th && self.may_seed(c)
+            })
+            .collect()
+    }
+
+    /// One layer update: decay, then flood from the seeds of `base` and `motion`.
+    pub fn update(&mut self, base: &dyn GridBelief, motion: &dyn GridBelief) {
+        let seeds = self.seeds(base, motion);
+        self.grid.begin_update();
+        self.update += 1;
+        let g = *self.grid.geometry();
+        let side = 2 * self.reach + 1;
+        let r2 = self.cfg.r_syn * self.cfg.r_syn / (g.resolution * g.resolution) + 1e-9;
+        for &seed in &seeds {
+            let seed = seed as usize;
+            let (sr, sc) = ((seed / g.width) as i64, (seed % g.width) as i64);
+            // Per-seed BFS inside the (2·reach+1)² window; `local` marks cells seen from this seed.
+            if self.seed_count == u32::MAX {
+                self.local.iter_mut().for_each(|l| *l = 0);
+                self.seed_count = 0;
+            }
+            self.seed_count += 1;
+            let stamp = self.seed_count;
+            self.queue.clear();
+            self.queue.push((0, 0));
+            self.local[(self.reach * side + self.reach) as usize] = stamp;
+            let mut head = 0;
+            while head < self.queue.len() {
+                let (dr, dc) = self.queue[head];
+                head += 1;
+                let cell = ((sr + dr) as usize) * g.width + (sc + dc) as usize;
+                self.visit(cell);
+                for (er, ec) in [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
+                    let (nr, nc) = (dr + er, dc + ec);
+                    if ((nr * nr + nc * nc) as f64) > r2 {
+                        continue;
+                    }
+                    let (ar, ac) = (sr + nr, sc + nc);
+                    if ar < 0 || ac < 0 || ar >= g.height as i64 || ac >= g.width as i64 {
+                        continue;
+                    }
+                    let li = ((nr + self.reach) * side + nc + self.reach) as usize;
+                    if self.local[li] == stamp {
+                        continue;
+                    }
+                    self.local[li] = stamp;
+                    let n = ar as usize * g.width + ac as usize;
+                    if self.occupied(n) && !self.cfg.flood_through_occupied {
+                        continue;
+                    }
+                    self.queue.push((nr, nc));
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn visit(&mut self, cell: usize) {
+        if self.visited[cell] == self.update {
+            return;
+        }
+        self.visited[cell] = self.update;
+        let b = self.grid.value(cell);
+        let c = &self.cfg;
+        let v = if (b as f64) < c.eta_lb { c.eta0 as f32 } else { (b + c.eta_inc as f32).min(c.eta_cap as f32) };
+        self.grid.set(cell, v);
+    }
+}
+
+impl GridBelief for SynergyLayer {
+    fn geometry(&self) -> &GridGeometry {
+        self.grid.geometry()
+    }
+    fn value(&self, cell: usize) -> f32 {
+        self.grid.value(cell)
+    }
+    fn peak(&self) -> Option<Peak> {
+        self.grid.peak()
+    }
+    fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
+        self.grid.candidates_at_least(threshold, out)
+    }
+}
+
+struct SynergyLayerStage {
+    cfg: SynergyLayerConfig,
+    layer: Option<SynergyLayer>,
+}
+
+impl BeliefLayer for SynergyLayerStage {
+    fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
+        self.layer = Some(SynergyLayer::new(&self.cfg, ctx.require_map()?));
+        Ok(())
+    }
+    fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+        let base = ctx.inputs.grid("base")?;
+        let motion = ctx.inputs.grid("motion")?;
+        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update(base, motion);
+        Ok(())
+    }
+    fn belief(&self) -> Output<'_> {
+        match &self.layer {
+            Some(l) => Output::Grid(l),
+            None => Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<Stage, ParamError> {
+    let cfg: SynergyLayerConfig = params::parse(t)?;
+    cfg.validate()?;
+    Ok(Stage::Layer(Box::new(SynergyLayerStage { cfg, layer: None })))
+}
+
+guider_core::inventory::submit! {
+    PluginSpec {
+        name: "nav.synergy_layer",
+        description: "Synergy layer B_syn: BFS flood fill from seeds where base and motion agree",
+        paper: "Navigation Phase: synergy layer (seed rule, BFS flood fill, reset/increment/cap rule)",
+        params: &[
+            ParamSpec { key: "beta", symbol: "β", unit: "1", default: "0.01", range: "[1e-6, 1]", doc: "motion evidence threshold for a seed" },
+            ParamSpec { key: "base_threshold", symbol: "-", unit: "1", default: "0.2", range: "[0, 1]", doc: "base-layer threshold for a seed (B_base ≥ 0.2)" },
+            ParamSpec { key: "r_syn", symbol: "r_syn", unit: "m", default: "0.15", range: "[0, inf)", doc: "synergy radius of the flood fill" },
+            ParamSpec { key: "gamma_syn", symbol: "γ_syn", unit: "1", default: "0.75", range: "(0, 1]", doc: "synergy-layer decay per layer update" },
+            ParamSpec { key: "eta_lb", symbol: "η_lb", unit: "1", default: "0.60", range: "[0, η_0]", doc: "synergy lower bound" },
+            ParamSpec { key: "eta0", symbol: "η_0", unit: "1", default: "0.70", range: "[η_lb, η_cap]", doc: "synergy reset value" },
+            ParamSpec { key: "eta_inc", symbol: "η_inc", unit: "1", default: "0.05", range: "[0, 1]", doc: "synergy increment" },
+            ParamSpec { key: "eta_cap", symbol: "η_cap", unit: "1", default: "0.90", range: "[η_0, 1]", doc: "synergy cap" },
+            ParamSpec { key: "seed_on_occupied", symbol: "-", unit: "-", default: "\"objects\"", range: "\"none\" | \"objects\" | \"all\"", doc: "which occupied cells may seed" },
+            ParamSpec { key: "flood_through_occupied", symbol: "-", unit: "bool", default: "false", range: "true | false", doc: "whether the flood enters occupied cells" },
+            ParamSpec { key: "decay_reading", symbol: "-", unit: "-", default: "\"retain\"", range: "\"retain\" | \"lose\"", doc: "B ← γB (retain) or B ← (1−γ)B (lose)" },
+        ],
+        inputs: &[
+            PortSpec { name: "base", kind: PortKind::Grid, many: false, doc: "base layer B_base" },
+            PortSpec { name: "motion", kind: PortKind::Grid, many: false, doc: "motion layer B_motion" },
+        ],
+        output: PortKind::Grid,
+        build,
+        module: module_path!(),
+    }
+}
