@@ -1,1 +1,95 @@
-fn main() {}
+//! `guider`: area and object intent of a teleoperator, from the command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use guider::commands;
+
+/// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
+#[derive(Parser)]
+#[command(name = "guider", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the built-in demo scene (navigation and end-effector phases) on the default config.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Navigation phase: the Synergy Map over a map_server map from base odometry.
+    Nav {
+        /// ROS map_server map YAML.
+        #[arg(long)]
+        map: PathBuf,
+        /// Odometry CSV with header t,x,y,vx,vy (s, m, m/s; map frame).
+        #[arg(long)]
+        odom: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Manipulation phase: end-effector probability evolution over given objects.
+    Eef {
+        /// Objects JSON: [{"id", "centroid": [x,y,z], "p0"}, ...].
+        #[arg(long)]
+        objects: PathBuf,
+        /// TCP CSV with header t,x,y,z (s, m; same frame as the objects).
+        #[arg(long)]
+        tcp: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Validate a pipeline config.
+    Check {
+        /// The config file.
+        config: PathBuf,
+        /// Print the resolved pipeline and its execution order.
+        #[arg(long)]
+        print_plan: bool,
+    },
+    /// List every registered plugin with its parameters.
+    Plugins,
+}
+
+fn main() -> ExitCode {
+    guider::link_plugins();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Demo { out } => commands::demo(out),
+        Command::Nav { map, odom, config, out } => commands::nav(map, odom, config.as_deref(), out).map(|s| {
+            format!(
+                "{} ticks, {} layer updates; outputs in {}\n",
+                s.ticks,
+                s.peaks.len(),
+                out.display()
+            )
+        }),
+        Command::Eef { objects, tcp, config, out } => commands::eef(objects, tcp, config.as_deref(), out)
+            .map(|s| format!("{} ticks for {} objects; outputs in {}\n", s.rows.len(), s.ids.len(), out.display())),
+        Command::Check { config, print_plan } => commands::check(config, *print_plan),
+        Command::Plugins => commands::plugins(),
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {}", e.to_string().replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -190,6 +190,16 @@ impl BaseLayer {
         (self.b0[cell] as f64 * self.current[self.class[cell] as usize]) as f32
     }
 
+    /// Whether a cell is in an inflated object region (decays at γ_base,obj).
+    pub fn is_region(&self, cell: usize) -> bool {
+        self.class[cell] == REGION
+    }
+
+    /// Whether a cell is plain free space (decays at γ_base,free).
+    pub fn is_free(&self, cell: usize) -> bool {
+        self.class[cell] == FREE
+    }
+
     /// The initial value B_base(x,y,0) of a cell.
     pub fn initial(&self, cell: usize) -> f32 {
         self.b0[cell]

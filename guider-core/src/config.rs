@@ -585,7 +585,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 None => {
                     return Err(cx.err(
                         pkey,
-                        format!("missing; plugin `{}` needs a {} here", spec.name, port.kind.name()),
+                        format!("missing; plugin `{}` takes a {} here", spec.name, port.kind.name()),
                     ))
                 }
                 Some(toml::Value::String(s)) if !port.many => vec![s.clone()],
@@ -628,7 +628,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 if src.spec.output != spec_port.kind {
                     return Err(cx.err(
                         pkey,
-                        format!("stage `{n}` ({}) outputs a {}, this port needs a {}", src.spec.name, src.spec.output.name(), spec_port.kind.name()),
+                        format!("stage `{n}` ({}) outputs a {}; this port takes a {}", src.spec.name, src.spec.output.name(), spec_port.kind.name()),
                     ));
                 }
             }

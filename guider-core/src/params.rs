@@ -87,7 +87,7 @@ pub fn parse<C: DeserializeOwned>(table: &toml::Table) -> Result<C, ParamError> 
         if key == "." {
             key.clear();
         }
-        let msg = e.inner().to_string();
+        let msg = e.inner().to_string().split_whitespace().collect::<Vec<_>>().join(" ");
         // serde reports an unknown field at the level of its table: name the field itself.
         if let Some(rest) = msg.strip_prefix("unknown field `") {
             if let Some(end) = rest.find('`') {

@@ -1,0 +1,222 @@
+//! Readers for the files a user hands to guider: ROS map_server maps, odometry and TCP CSV files,
+//! and object lists. Every error names the file, the line when there is one, and what was expected.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use guider_core::{GridGeometry, ObjectSpec, OccupancyGrid, OdomSample, TcpSample};
+use serde::Deserialize;
+
+/// A bad input file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputError {
+    /// The file.
+    pub file: PathBuf,
+    /// 1-based line, when known.
+    pub line: Option<u64>,
+    /// What was expected.
+    pub msg: String,
+}
+
+impl InputError {
+    fn new(file: &Path, line: Option<u64>, msg: impl Into<String>) -> Self {
+        Self { file: file.to_path_buf(), line, msg: msg.into() }
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: {}", self.file.display(), l, self.msg),
+            None => write!(f, "{}: {}", self.file.display(), self.msg),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Seconds (as written in a file) to integer nanoseconds.
+pub fn seconds_to_ns(t: f64) -> i64 {
+    (t * 1e9).round() as i64
+}
+
+#[derive(Deserialize)]
+struct MapYaml {
+    image: String,
+    resolution: f64,
+    origin: Vec<f64>,
+    #[serde(default)]
+    negate: i64,
+    occupied_thresh: f64,
+    free_thresh: f64,
+    #[serde(default)]
+    mode: Option<String>,
+}
+
+/// Loads a ROS map_server map (YAML + PGM/PNG image) as a ternary occupancy grid, row 0 = lowest
+/// y. Trinary interpretation as map_server does it: `p = (255 − v)/255` (or `v/255` when
+/// `negate: 1`); occupied when `p > occupied_thresh`, free when `p < free_thresh`, else unknown.
+pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
+    let text = std::fs::read_to_string(yaml).map_err(|e| InputError::new(yaml, None, format!("cannot read map YAML: {e}")))?;
+    let m: MapYaml = serde_norway::from_str(&text).map_err(|e| {
+        InputError::new(
+            yaml,
+            e.location().map(|l| l.line() as u64),
+            format!("expected a map_server map (image, resolution, origin, negate, occupied_thresh, free_thresh): {e}"),
+        )
+    })?;
+    let key_line = |key: &str| {
+        text.lines().position(|l| l.trim_start().starts_with(&format!("{key}:"))).map(|i| i as u64 + 1)
+    };
+    if !(m.resolution.is_finite() && m.resolution > 0.0) {
+        return Err(InputError::new(yaml, key_line("resolution"), format!("resolution must be a positive number of metres per cell, got {}", m.resolution)));
+    }
+    if m.origin.len() != 3 || !m.origin.iter().all(|v| v.is_finite()) {
+        return Err(InputError::new(yaml, key_line("origin"), "origin must be [x, y, yaw] with finite values"));
+    }
+    if m.origin[2].abs() > 1e-9 {
+        return Err(InputError::new(yaml, key_line("origin"), "a rotated map (origin yaw != 0) is not supported; rotate the image instead"));
+    }
+    if !(m.free_thresh >= 0.0 && m.occupied_thresh <= 1.0 && m.free_thresh <= m.occupied_thresh) {
+        return Err(InputError::new(yaml, key_line("free_thresh"), "expected 0 <= free_thresh <= occupied_thresh <= 1"));
+    }
+    if !(m.negate == 0 || m.negate == 1) {
+        return Err(InputError::new(yaml, key_line("negate"), "negate must be 0 or 1"));
+    }
+    if let Some(mode) = &m.mode {
+        if mode != "trinary" {
+            return Err(InputError::new(yaml, key_line("mode"), format!("only mode: trinary is supported, got `{mode}`")));
+        }
+    }
+    let img_path = yaml.parent().unwrap_or(Path::new("")).join(&m.image);
+    if !img_path.is_file() {
+        return Err(InputError::new(yaml, key_line("image"), format!("map image {} does not exist", img_path.display())));
+    }
+    let img = image::open(&img_path)
+        .map_err(|e| InputError::new(&img_path, None, format!("expected a PGM or PNG map image: {e}")))?
+        .to_luma8();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    if w == 0 || h == 0 {
+        return Err(InputError::new(&img_path, None, "map image is empty"));
+    }
+    let mut occ = vec![0i8; w * h];
+    for (x, y, p) in img.enumerate_pixels() {
+        let v = p.0[0] as f64;
+        let prob = if m.negate == 1 { v / 255.0 } else { (255.0 - v) / 255.0 };
+        let o = if prob > m.occupied_thresh {
+            1
+        } else if prob < m.free_thresh {
+            0
+        } else {
+            -1
+        };
+        // Image row 0 is the top (highest y); grid row 0 is the lowest y.
+        let row = h - 1 - y as usize;
+        occ[row * w + x as usize] = o;
+    }
+    Ok(OccupancyGrid {
+        geometry: GridGeometry { width: w, height: h, resolution: m.resolution, origin: [m.origin[0], m.origin[1]] },
+        occ,
+    })
+}
+
+/// Reads a CSV whose header must contain `columns` (any order, extra columns ignored) into rows
+/// of finite numbers, checking that column `columns[0]` (time) never decreases.
+fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)>, InputError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| InputError::new(path, None, format!("cannot read CSV: {e}")))?;
+    let header = rdr.headers().map_err(|e| InputError::new(path, Some(1), format!("bad CSV header: {e}")))?.clone();
+    let expected = columns.join(",");
+    if header.is_empty() {
+        return Err(InputError::new(path, None, format!("empty file; expected the header `{expected}` and at least one row")));
+    }
+    let mut idx = Vec::new();
+    for c in columns {
+        match header.iter().position(|h| h == *c) {
+            Some(i) => idx.push(i),
+            None => return Err(InputError::new(path, Some(1), format!("missing column `{c}`; expected the header `{expected}`"))),
+        }
+    }
+    let mut rows = Vec::new();
+    let mut last_t = f64::NEG_INFINITY;
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line());
+            InputError::new(path, line, format!("bad CSV row: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let mut vals = Vec::with_capacity(columns.len());
+        for (c, &i) in columns.iter().zip(&idx) {
+            let s = rec.get(i).unwrap_or("");
+            let v: f64 = s.parse().map_err(|_| InputError::new(path, Some(line), format!("column `{c}`: expected a number, found `{s}`")))?;
+            if !v.is_finite() {
+                return Err(InputError::new(path, Some(line), format!("column `{c}`: expected a finite number, found `{s}`")));
+            }
+            vals.push(v);
+        }
+        if vals[0] < last_t {
+            return Err(InputError::new(path, Some(line), format!("time goes backwards ({} after {last_t}); rows must be in time order", vals[0])));
+        }
+        last_t = vals[0];
+        rows.push((line, vals));
+    }
+    if rows.is_empty() {
+        return Err(InputError::new(path, None, format!("no data rows; expected the header `{expected}` and at least one row")));
+    }
+    Ok(rows)
+}
+
+/// Reads `ODOM.csv` (`t,x,y,vx,vy`: s, m, m, m/s, m/s in the map frame).
+pub fn load_odom(path: &Path) -> Result<Vec<OdomSample>, InputError> {
+    Ok(read_numeric_csv(path, &["t", "x", "y", "vx", "vy"])?
+        .into_iter()
+        .map(|(_, v)| OdomSample { t_ns: seconds_to_ns(v[0]), x: v[1], y: v[2], vx: v[3], vy: v[4] })
+        .collect())
+}
+
+/// Reads `TCP.csv` (`t,x,y,z`: s, m).
+pub fn load_tcp(path: &Path) -> Result<Vec<TcpSample>, InputError> {
+    Ok(read_numeric_csv(path, &["t", "x", "y", "z"])?
+        .into_iter()
+        .map(|(_, v)| TcpSample { t_ns: seconds_to_ns(v[0]), p: [v[1], v[2], v[3]] })
+        .collect())
+}
+
+#[derive(Deserialize)]
+struct ObjectIn {
+    id: String,
+    centroid: [f64; 3],
+    #[serde(deserialize_with = "unit_probability")]
+    p0: f64,
+}
+
+fn unit_probability<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v = f64::deserialize(d)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(serde::de::Error::custom(format!("p0 = {v} is outside [0, 1]")))
+    }
+}
+
+/// Reads `OBJECTS.json`: `[{"id": "...", "centroid": [x, y, z], "p0": 0.62}, ...]`; other keys
+/// are ignored.
+pub fn load_objects(path: &Path) -> Result<Vec<ObjectSpec>, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, None, format!("cannot read objects JSON: {e}")))?;
+    let objs: Vec<ObjectIn> = serde_json::from_str(&text).map_err(|e| {
+        InputError::new(path, Some(e.line() as u64), format!("expected [{{\"id\": string, \"centroid\": [x, y, z], \"p0\": number in [0, 1]}}, ...]: {e}"))
+    })?;
+    if objs.is_empty() {
+        return Err(InputError::new(path, None, "no objects; expected at least one"));
+    }
+    let mut out: Vec<ObjectSpec> = Vec::with_capacity(objs.len());
+    for (i, o) in objs.into_iter().enumerate() {
+        if out.iter().any(|p| p.id == o.id) {
+            return Err(InputError::new(path, None, format!("object [{i}]: id `{}` is used twice", o.id)));
+        }
+        out.push(ObjectSpec { id: o.id, centroid: o.centroid, p0: o.p0 });
+    }
+    Ok(out)
+}

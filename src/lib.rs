@@ -1,0 +1,17 @@
+//! # guider
+//!
+//! The GUIDER command-line program's library half: input readers, output writers, plots, the
+//! built-in demo scene and the stage commands. The framework is `guider-core`; the plugins are
+//! `guider-cues` and `guider-fusion`.
+
+pub mod commands;
+pub mod demo;
+pub mod io;
+pub mod npy;
+pub mod plot;
+
+/// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).
+pub fn link_plugins() {
+    guider_cues::link();
+    guider_fusion::link();
+}

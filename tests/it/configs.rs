@@ -1,0 +1,96 @@
+//! Every file in `configs/` loads; every `tests/cases/valid-*` loads; every
+//! `tests/cases/invalid-*` fails with a message naming its key (the `# expect:` line lists the
+//! substrings, `|`-separated).
+
+use std::path::Path;
+
+use guider::commands::{load_plan, DEFAULT_CONFIG};
+
+fn toml_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            toml_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "toml") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_shipped_config_loads() {
+    let mut files = Vec::new();
+    toml_files(&crate::root().join("configs"), &mut files);
+    files.sort();
+    assert!(files.len() >= 4);
+    for f in files {
+        if let Err(e) = load_plan(Some(&f)) {
+            panic!("{}: {e}", f.display());
+        }
+    }
+}
+
+#[test]
+fn built_in_default_is_configs_guider_toml() {
+    let shipped = std::fs::read_to_string(crate::root().join("configs/guider.toml")).unwrap();
+    assert_eq!(shipped, DEFAULT_CONFIG);
+    let plan = load_plan(None).unwrap();
+    let order: Vec<&str> = plan.stages.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(order, ["base", "motion_evidence", "motion", "synergy", "map", "tcp_kinematics", "eef"]);
+    assert_eq!(plan.dt_ns, 4_000_000);
+}
+
+#[test]
+fn valid_cases_load() {
+    let dir = crate::root().join("tests/cases");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.file_name().unwrap().to_str().unwrap().starts_with("valid-") {
+            load_plan(Some(&p)).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 3);
+}
+
+#[test]
+fn invalid_cases_name_their_key() {
+    let dir = crate::root().join("tests/cases");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if !p.file_name().unwrap().to_str().unwrap().starts_with("invalid-") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: no # expect line", p.display()));
+        let msg = match load_plan(Some(&p)) {
+            Ok(_) => panic!("{}: loaded but should fail", p.display()),
+            Err(e) => e.to_string(),
+        };
+        assert!(!msg.contains('\n'), "{}: multi-line message {msg}", p.display());
+        for want in expect.split('|') {
+            assert!(msg.contains(want), "{}: message `{msg}` lacks `{want}`", p.display());
+        }
+        n += 1;
+    }
+    assert!(n >= 15);
+}
+
+#[test]
+fn extends_overrides_one_key_and_keeps_the_rest() {
+    let plan = load_plan(Some(&crate::root().join("tests/cases/valid-override-one-key.toml"))).unwrap();
+    let syn = &plan.stages[plan.stage_index("synergy").unwrap()];
+    assert_eq!(syn.params.get("r_syn").and_then(|v| v.as_float()), Some(0.25));
+    assert_eq!(syn.params.get("eta_cap").and_then(|v| v.as_float()), Some(0.90));
+    let described = plan.describe();
+    assert!(described.contains("r_syn = 0.25"), "{described}");
+}
+
+#[test]
+fn disabling_a_stage_removes_it() {
+    let plan = load_plan(Some(&crate::root().join("configs/ablations/no-synergy.toml"))).unwrap();
+    assert!(plan.stage_index("synergy").is_none());
+    assert_eq!(plan.stages.len(), 6);
+}

@@ -1,0 +1,19 @@
+//! guider's integration tests: one binary, a module per topic.
+
+mod cli;
+mod configs;
+mod determinism;
+mod nav_e2e;
+mod nav_eager;
+mod nav_props;
+mod registry;
+
+/// A fresh temporary folder.
+pub fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+/// The repository root.
+pub fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
