@@ -290,3 +290,62 @@ guider_core::inventory::submit! {
         module: module_path!(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use guider_core::OccupancyGrid;
+
+    fn map() -> MapContext {
+        // 40 × 40 cells at 5 cm; one object cell at (20, 20), a wall along row 0, an unknown cell.
+        let g = GridGeometry { width: 40, height: 40, resolution: 0.05, origin: [0.0, 0.0] };
+        let mut occ = vec![0i8; g.len()];
+        occ[20 * 40 + 20] = 1;
+        occ[..40].fill(1);
+        occ[39 * 40 + 39] = -1;
+        MapContext::new(OccupancyGrid { geometry: g, occ }, 0.5)
+    }
+
+    #[test]
+    fn initial_values_and_linear_inflation() {
+        let b = BaseLayer::new(&BaseLayerConfig::default(), &map());
+        assert_eq!(b.value(20 * 40 + 20), 1.0, "occupied");
+        assert_eq!(b.value(5), 1.0, "wall");
+        assert_eq!(b.value(39 * 40 + 39), 0.0, "unknown");
+        // One cell (0.05 m) from the object: 0.6 − 0.4 · 0.05 / 0.75.
+        assert!((b.value(20 * 40 + 21) as f64 - (0.6 - 0.4 * 0.05 / 0.75)).abs() < 1e-7);
+        // 15 cells (0.75 m = r_infl) away: the band's lower end 0.2.
+        assert!((b.value(20 * 40 + 35) as f64 - 0.2).abs() < 1e-7);
+        // 16 cells: outside r_infl, plain free space 0.02.
+        assert!((b.value(20 * 40 + 36) as f64 - 0.02).abs() < 1e-9);
+        // Cells next to the wall are not inflated by default.
+        assert!((b.value(40 + 5) as f64 - 0.02).abs() < 1e-9);
+        assert!(b.is_region(20 * 40 + 21) && b.is_free(20 * 40 + 36));
+    }
+
+    #[test]
+    fn decays_per_class_once_per_update() {
+        let mut b = BaseLayer::new(&BaseLayerConfig::default(), &map());
+        let near = 20 * 40 + 21;
+        let v0 = b.value(near) as f64;
+        b.update();
+        b.update();
+        assert!((b.value(near) as f64 - v0 * 0.25).abs() < 1e-7, "γ_obj² = 0.25");
+        assert!((b.value(20 * 40 + 36) as f64 - 0.02 * 0.55 * 0.55).abs() < 1e-9);
+        assert_eq!(b.value(20 * 40 + 20), 1.0, "occupied cells keep their value");
+        // The peak is never on an occupied cell: the highest inflated cell, lowest index first.
+        let p = GridBelief::peak(&b).unwrap();
+        assert!((p.value as f64 - v0 * 0.25).abs() < 1e-7);
+        assert_eq!(p.cell, 19 * 40 + 20);
+    }
+
+    #[test]
+    fn lose_reading_inverts_the_factor() {
+        let cfg = BaseLayerConfig { decay_reading: DecayReading::Lose, ..Default::default() };
+        let mut b = BaseLayer::new(&cfg, &map());
+        b.update();
+        assert!((b.value(20 * 40 + 36) as f64 - 0.02 * 0.45).abs() < 1e-9);
+        let bad = BaseLayerConfig { gamma_obj: 0.0, ..Default::default() };
+        assert_eq!(bad.validate().unwrap_err().key, "gamma_obj");
+    }
+}

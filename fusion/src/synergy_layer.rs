@@ -7,8 +7,10 @@
 //! `B ← η_0` if `B < η_lb`, else `B ← min(B + η_inc, η_cap)`.
 //! The flood from a seed is a breadth-first search over 8-connected cells whose centres lie within
 //! r_syn of the seed's centre; with `flood_through_occupied = false` it does not enter occupied
-//! cells (the seed itself may be one). A cell reached from several seeds is visited once per
-//! update. Which occupied cells may seed is `seed_on_occupied` (see `docs/paper-notes.md`).
+//! cells (the seed itself may be one). With `visit = "per_seed"` (default) the rule applies once
+//! per seed whose flood reaches a cell, so cells near many seeds climb towards η_cap; with
+//! `"per_update"` at most once per update. Which occupied cells may seed is `seed_on_occupied`
+//! (see `docs/paper-notes.md` for both readings).
 
 use guider_core::{
     params, BeliefLayer, CellClass, GridBelief, GridGeometry, MapContext, Output, ParamError,
@@ -30,6 +32,17 @@ pub enum OccupiedSeeds {
     Objects,
     /// Every occupied cell seeds (the literal rule).
     All,
+}
+
+/// How often the visit rule applies to a cell within one update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Visit {
+    /// Once for every seed whose flood reaches the cell ("spreads belief from each seed"): a cell
+    /// near k seeds is reset and then incremented k − 1 times, up to the cap.
+    PerSeed,
+    /// At most once per update, however many floods reach the cell.
+    PerUpdate,
 }
 
 /// Parameters of `nav.synergy_layer`.
@@ -56,6 +69,8 @@ pub struct SynergyLayerConfig {
     pub seed_on_occupied: OccupiedSeeds,
     /// Whether the flood enters occupied cells; default false.
     pub flood_through_occupied: bool,
+    /// How often the visit rule applies per update: `per_seed` or `per_update`; default `per_seed`.
+    pub visit: Visit,
     /// How γ is read: `retain` (B ← γB) or `lose` (B ← (1−γ)B); default `retain`.
     pub decay_reading: DecayReading,
 }
@@ -73,6 +88,7 @@ impl Default for SynergyLayerConfig {
             eta_cap: 0.90,
             seed_on_occupied: OccupiedSeeds::Objects,
             flood_through_occupied: false,
+            visit: Visit::PerSeed,
             decay_reading: DecayReading::Retain,
         }
     }
@@ -215,10 +231,12 @@ impl SynergyLayer {
 
     #[inline]
     fn visit(&mut self, cell: usize) {
-        if self.visited[cell] == self.update {
-            return;
+        if self.cfg.visit == Visit::PerUpdate {
+            if self.visited[cell] == self.update {
+                return;
+            }
+            self.visited[cell] = self.update;
         }
-        self.visited[cell] = self.update;
         let b = self.grid.value(cell);
         let c = &self.cfg;
         let v = if (b as f64) < c.eta_lb { c.eta0 as f32 } else { (b + c.eta_inc as f32).min(c.eta_cap as f32) };
@@ -287,6 +305,7 @@ guider_core::inventory::submit! {
             ParamSpec { key: "eta_cap", symbol: "η_cap", unit: "1", default: "0.90", range: "[η_0, 1]", doc: "synergy cap" },
             ParamSpec { key: "seed_on_occupied", symbol: "-", unit: "-", default: "\"objects\"", range: "\"none\" | \"objects\" | \"all\"", doc: "which occupied cells may seed" },
             ParamSpec { key: "flood_through_occupied", symbol: "-", unit: "bool", default: "false", range: "true | false", doc: "whether the flood enters occupied cells" },
+            ParamSpec { key: "visit", symbol: "-", unit: "-", default: "\"per_seed\"", range: "\"per_seed\" | \"per_update\"", doc: "apply the visit rule once per reaching seed, or once per update" },
             ParamSpec { key: "decay_reading", symbol: "-", unit: "-", default: "\"retain\"", range: "\"retain\" | \"lose\"", doc: "B ← γB (retain) or B ← (1−γ)B (lose)" },
         ],
         inputs: &[
@@ -296,5 +315,93 @@ guider_core::inventory::submit! {
         output: PortKind::Grid,
         build,
         module: module_path!(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion_layer::{MotionLayer, MotionLayerConfig};
+    use guider_core::{OccupancyGrid, SparseField};
+
+    /// A 21×21 free map with one object cell at (10, 10); base and motion layers that make the
+    /// given cells seeds.
+    fn setup(seeds: &[usize]) -> (MapContext, crate::base_layer::BaseLayer, MotionLayer) {
+        let g = GridGeometry { width: 21, height: 21, resolution: 0.05, origin: [0.0, 0.0] };
+        let mut occ = vec![0i8; g.len()];
+        occ[10 * 21 + 10] = 1;
+        let map = MapContext::new(OccupancyGrid { geometry: g, occ }, 0.5);
+        let base = crate::base_layer::BaseLayer::new(&Default::default(), &map);
+        let mut motion = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; g.len()]);
+        let mut cells: Vec<u32> = seeds.iter().map(|&c| c as u32).collect();
+        cells.sort_unstable();
+        let values = vec![0.5; cells.len()];
+        motion.update(&SparseField { cells, values });
+        (map, base, motion)
+    }
+
+    #[test]
+    fn one_seed_floods_the_disk_of_radius_r_syn_with_eta0() {
+        let (map, base, motion) = setup(&[10 * 21 + 10]);
+        let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
+        // The object cell has B_base = 1 ≥ 0.2 and B_motion = 0.2 ≥ β: the only seed.
+        assert_eq!(syn.seeds(&base, &motion), vec![10 * 21 + 10]);
+        syn.update(&base, &motion);
+        // r_syn = 0.15 m = 3 cells: the cells with dr² + dc² ≤ 9 (29 of them) get η_0 = 0.7.
+        let mut n = 0;
+        for r in 0..21i64 {
+            for c in 0..21i64 {
+                let v = syn.value((r * 21 + c) as usize);
+                let inside = (r - 10).pow(2) + (c - 10).pow(2) <= 9;
+                assert_eq!(v, if inside { 0.7 } else { 0.0 }, "cell ({r}, {c})");
+                n += inside as usize;
+            }
+        }
+        assert_eq!(n, 29);
+        // Next update: 0.7 · γ_syn = 0.525 < η_lb = 0.6, so the visit resets it to η_0 again.
+        syn.update(&base, &motion);
+        assert_eq!(syn.value(10 * 21 + 11), 0.7);
+        // Without seeds it only decays: 0.7 · 0.75.
+        let quiet = MotionLayer::new(&MotionLayerConfig::default(), *map.geometry(), vec![true; 441]);
+        syn.update(&base, &quiet);
+        assert!((syn.value(10 * 21 + 11) - 0.525).abs() < 1e-7);
+        // The peak is never the occupied seed itself: lowest free cell at 0.525 is (7, 10).
+        assert_eq!(syn.peak().unwrap().cell, 7 * 21 + 10);
+    }
+
+    #[test]
+    fn overlapping_floods_increment_per_seed_up_to_the_cap() {
+        // Seeds: the object cell and five free cells whose base value (inflated) is ≥ 0.2.
+        let seeds = [10 * 21 + 10, 10 * 21 + 11, 10 * 21 + 12, 11 * 21 + 10, 11 * 21 + 11, 9 * 21 + 10];
+        let (map, base, motion) = setup(&seeds);
+        let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
+        assert_eq!(syn.seeds(&base, &motion).len(), 6);
+        syn.update(&base, &motion);
+        // (10, 11) is within 3 cells of all six seeds: 0.7 then +0.05 five times, capped at 0.9.
+        assert!((syn.value(10 * 21 + 11) - 0.9).abs() < 1e-6);
+        // (10, 14) is within 3 cells of (10, 11) (dc = 3) and (10, 12) only ((11, 11) is at
+        // 1 + 9 = 10 > 9): reset by the first, +0.05 by the second = 0.75.
+        assert!((syn.value(10 * 21 + 14) - 0.75).abs() < 1e-6, "{}", syn.value(10 * 21 + 14));
+        let per_update = SynergyLayerConfig { visit: Visit::PerUpdate, ..Default::default() };
+        let mut once = SynergyLayer::new(&per_update, &map);
+        once.update(&base, &motion);
+        assert_eq!(once.value(10 * 21 + 11), 0.7);
+    }
+
+    #[test]
+    fn walls_do_not_seed_by_default() {
+        let g = GridGeometry { width: 60, height: 5, resolution: 0.05, origin: [0.0, 0.0] };
+        let mut occ = vec![0i8; g.len()];
+        occ[..60].fill(1); // a 3 m wall: longer than object_max_extent = 0.5
+        let map = MapContext::new(OccupancyGrid { geometry: g, occ }, 0.5);
+        let base = crate::base_layer::BaseLayer::new(&Default::default(), &map);
+        let mut motion = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; g.len()]);
+        motion.update(&SparseField { cells: vec![30], values: vec![1.0] });
+        let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
+        assert!(syn.seeds(&base, &motion).is_empty());
+        let all = SynergyLayerConfig { seed_on_occupied: OccupiedSeeds::All, ..Default::default() };
+        assert_eq!(SynergyLayer::new(&all, &map).seeds(&base, &motion), vec![30]);
+        syn.update(&base, &motion);
+        assert_eq!(syn.value(60 + 30), 0.0);
     }
 }

@@ -138,3 +138,50 @@ guider_core::inventory::submit! {
         module: module_path!(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lazy_grid::LazyDecayGrid;
+
+    struct Fixed(LazyDecayGrid);
+    impl GridBelief for Fixed {
+        fn geometry(&self) -> &GridGeometry {
+            self.0.geometry()
+        }
+        fn value(&self, c: usize) -> f32 {
+            self.0.value(c)
+        }
+        fn peak(&self) -> Option<Peak> {
+            self.0.peak()
+        }
+        fn candidates_at_least(&self, t: f32, out: &mut Vec<u32>) {
+            self.0.candidates_at_least(t, out)
+        }
+    }
+
+    #[test]
+    fn pointwise_max_and_peak_tie_breaking() {
+        let g = GridGeometry { width: 4, height: 4, resolution: 0.05, origin: [0.0, 0.0] };
+        let mut elig = vec![true; 16];
+        elig[0] = false; // an occupied cell
+        let mut a = LazyDecayGrid::new(g, 1.0, elig.clone());
+        let mut b = LazyDecayGrid::new(g, 1.0, elig);
+        a.set(0, 1.0);
+        a.set(9, 0.5);
+        b.set(9, 0.7);
+        b.set(6, 0.7);
+        let (a, b) = (Fixed(a), Fixed(b));
+        let v = MaxView::new(vec![&a, &b], &[]);
+        assert_eq!(v.value(9), 0.7);
+        assert_eq!(v.value(0), 1.0);
+        // 0.7 at cells 6 and 9: ties go to the lowest row, then column → cell 6 (row 1, col 2).
+        assert_eq!(v.peak(), Some(Peak { cell: 6, value: 0.7 }));
+        // With occupied cells competing, the 1.0 at cell 0 wins.
+        let occ = [0u32];
+        assert_eq!(MaxView::new(vec![&a, &b], &occ).peak(), Some(Peak { cell: 0, value: 1.0 }));
+        let mut c = Vec::new();
+        v.candidates_at_least(0.6, &mut c);
+        assert_eq!(c, vec![0, 6, 9]);
+    }
+}

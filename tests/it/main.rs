@@ -3,6 +3,7 @@
 mod cli;
 mod configs;
 mod determinism;
+mod docs;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;

@@ -6,7 +6,7 @@ use guider_core::{CellClass, GridBelief, GridGeometry, MapContext, OccupancyGrid
 use guider_cues::motion_evidence::{MotionEvidence, MotionEvidenceConfig};
 use guider_fusion::base_layer::{BaseLayer, BaseLayerConfig};
 use guider_fusion::motion_layer::{MotionLayer, MotionLayerConfig};
-use guider_fusion::synergy_layer::{OccupiedSeeds, SynergyLayer, SynergyLayerConfig};
+use guider_fusion::synergy_layer::{OccupiedSeeds, SynergyLayer, SynergyLayerConfig, Visit};
 use proptest::prelude::*;
 
 /// The eager reference: full-grid arrays, every update touches every cell.
@@ -72,7 +72,7 @@ impl Eager {
         for v in self.syn.iter_mut() {
             *v *= s.gamma_syn as f32;
         }
-        let mut hit = vec![false; self.g.len()];
+        let mut hit = vec![0u32; self.g.len()];
         let (w, h) = (self.g.width as i64, self.g.height as i64);
         let r2 = s.r_syn * s.r_syn / (self.g.resolution * self.g.resolution) + 1e-9;
         for &seed in &seeds {
@@ -81,7 +81,7 @@ impl Eager {
             let mut queue = std::collections::VecDeque::from([(sr, sc)]);
             seen.insert((sr, sc));
             while let Some((r, c)) = queue.pop_front() {
-                hit[(r * w + c) as usize] = true;
+                hit[(r * w + c) as usize] += 1;
                 for dr in -1..=1 {
                     for dc in -1..=1 {
                         let (nr, nc) = (r + dr, c + dc);
@@ -100,7 +100,8 @@ impl Eager {
             }
         }
         for c in 0..self.g.len() {
-            if hit[c] {
+            let times = if s.visit == Visit::PerUpdate { hit[c].min(1) } else { hit[c] };
+            for _ in 0..times {
                 let b = self.syn[c];
                 self.syn[c] = if (b as f64) < s.eta_lb { s.eta0 as f32 } else { (b + s.eta_inc as f32).min(s.eta_cap as f32) };
             }
@@ -143,6 +144,7 @@ proptest! {
         drive in proptest::collection::vec((0.0f64..3.0, 0.0f64..3.0, -0.3f64..0.3, -0.3f64..0.3), 1..25),
         seed_mode in 0usize..3,
         through in any::<bool>(),
+        per_seed in any::<bool>(),
         gammas in (0.1f64..1.0, 0.1f64..1.0, 0.1f64..1.0),
     ) {
         let map = random_map(60, 60, &blobs, &unknown);
@@ -152,6 +154,7 @@ proptest! {
             gamma_syn: gammas.1,
             seed_on_occupied: [OccupiedSeeds::None, OccupiedSeeds::Objects, OccupiedSeeds::All][seed_mode],
             flood_through_occupied: through,
+            visit: if per_seed { Visit::PerSeed } else { Visit::PerUpdate },
             ..Default::default()
         };
         let ecfg = MotionEvidenceConfig { horizons: vec![1.0, 2.0, 5.0], d_max: 0.4, ..Default::default() };

@@ -1,0 +1,1 @@
+//! placeholder: docs coverage test (being written)
