@@ -263,27 +263,24 @@ impl EagerPasses {
     fn run(&mut self, ev: &SparseField, eligible: &[bool]) -> Peak {
         let m = MotionLayerConfig::default();
         let (gm, gs, lambda) = (m.gamma_decay as f32, SynergyLayerConfig::default().gamma_syn as f32, m.lambda as f32);
-        for (v, g) in self.base.iter_mut().zip(&self.base_gamma) {
-            *v *= g;
-        }
-        for v in self.motion.iter_mut() {
-            *v *= gm;
-        }
-        for v in self.syn.iter_mut() {
-            *v *= gs;
+        // One fused pass decays the three layers.
+        for (((b, g), m), y) in self.base.iter_mut().zip(&self.base_gamma).zip(self.motion.iter_mut()).zip(self.syn.iter_mut()) {
+            *b *= g;
+            *m *= gm;
+            *y *= gs;
         }
         for (&c, &e) in ev.cells.iter().zip(&ev.values) {
             let v = &mut self.motion[c as usize];
             *v = (*v + lambda * e).clamp(0.0, 1.0);
         }
-        let mut best = Peak { cell: 0, value: -1.0 };
+        // Dense combine: the maximum first (a branch-free pass), then its lowest cell.
+        let combined = |c: usize| self.base[c].max(self.motion[c]).max(self.syn[c]);
+        let mut top = f32::NEG_INFINITY;
         for c in 0..self.base.len() {
-            let v = self.base[c].max(self.motion[c]).max(self.syn[c]);
-            if eligible[c] && v > best.value {
-                best = Peak { cell: c, value: v };
-            }
+            top = top.max(if eligible[c] { combined(c) } else { f32::NEG_INFINITY });
         }
-        best
+        let cell = (0..self.base.len()).position(|c| eligible[c] && combined(c) == top).unwrap_or(0);
+        Peak { cell, value: top }
     }
 }
 

@@ -151,7 +151,7 @@ pub fn nav(map: &Path, odom: &Path, config: Option<&Path>, out: &Path) -> Result
         }
         let h = p.handle(area);
         let g = h.grid().ok_or_else(|| CliError::Run("area stage has no grid belief".into()))?;
-        let t = r.t_ns as f64 * 1e-9;
+        let t = r.t_ns as f64 / 1e9;
         if let Some(pk) = g.peak() {
             let [x, y] = g.geometry().centre(pk.cell);
             let ro = regions.read(g, Some(pk));
@@ -233,7 +233,7 @@ pub fn eef(objects: &Path, tcp: &Path, config: Option<&Path>, out: &Path) -> Res
     let ticks = pipeline.run(&streams, |r, p| -> Result<(), CliError> {
         if r.fired[obj_stage] {
             if let Output::Objects(b) = p.handle(obj_stage).output() {
-                rows.push((r.t_ns as f64 * 1e-9, b.p.clone()));
+                rows.push((r.t_ns as f64 / 1e9, b.p.clone()));
             }
         }
         Ok(())

@@ -32,10 +32,10 @@ pub fn warehouse() -> OccupancyGrid {
     let geometry = GridGeometry { width: 480, height: 480, resolution: 0.05, origin: [-12.0, -12.0] };
     let mut occ = vec![0i8; geometry.len()];
     let mut fill = |x0: f64, y0: f64, x1: f64, y1: f64, v: i8| {
-        for cell in 0..geometry.len() {
+        for (cell, o) in occ.iter_mut().enumerate() {
             let [x, y] = geometry.centre(cell);
             if x >= x0 && x <= x1 && y >= y0 && y <= y1 {
-                occ[cell] = v;
+                *o = v;
             }
         }
     };
@@ -131,7 +131,7 @@ pub fn approach_point(from: [f64; 2], l: &Landmark) -> [f64; 2] {
 pub fn write_odom(path: &Path, odom: &[OdomSample]) -> std::io::Result<()> {
     let mut s = String::from("t,x,y,vx,vy\n");
     for o in odom {
-        s += &format!("{},{},{},{},{}\n", o.t_ns as f64 * 1e-9, o.x, o.y, o.vx, o.vy);
+        s += &format!("{},{},{},{},{}\n", o.t_ns as f64 / 1e9, o.x, o.y, o.vx, o.vy);
     }
     std::fs::write(path, s)
 }
@@ -151,7 +151,7 @@ pub fn reach(start: [f64; 3], goal: [f64; 3], duration: f64, hold: f64) -> Vec<T
     let n = ((duration + hold) * 250.0).round() as i64;
     (0..=n)
         .map(|k| {
-            let t = (k * dt_ns) as f64 * 1e-9;
+            let t = (k * dt_ns) as f64 / 1e9;
             let tau = (t / duration).min(1.0);
             let s = 10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5);
             TcpSample { t_ns: k * dt_ns, p: [0, 1, 2].map(|i| start[i] + s * (goal[i] - start[i])) }
@@ -163,7 +163,7 @@ pub fn reach(start: [f64; 3], goal: [f64; 3], duration: f64, hold: f64) -> Vec<T
 pub fn write_tcp(path: &Path, tcp: &[TcpSample]) -> std::io::Result<()> {
     let mut s = String::from("t,x,y,z\n");
     for p in tcp {
-        s += &format!("{},{},{},{}\n", p.t_ns as f64 * 1e-9, p.p[0], p.p[1], p.p[2]);
+        s += &format!("{},{},{},{}\n", p.t_ns as f64 / 1e9, p.p[0], p.p[1], p.p[2]);
     }
     std::fs::write(path, s)
 }

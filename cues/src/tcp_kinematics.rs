@@ -84,7 +84,7 @@ impl FiniteDifference {
         let mut a = [0.0; 3];
         match self.prev {
             Some((t_prev, q_prev)) if t_ns > t_prev => {
-                let dt = (t_ns - t_prev) as f64 * 1e-9;
+                let dt = (t_ns - t_prev) as f64 / 1e9;
                 for j in 0..3 {
                     v[j] = (q[j] - q_prev[j]) / dt;
                 }

@@ -510,7 +510,7 @@ impl BeliefLayer for EefEvolutionLayer {
             _ => ctx.dt_ns,
         };
         self.last_t_ns = Some(ctx.t_ns);
-        model.step(kin, dt_ns as f64 * 1e-9);
+        model.step(kin, dt_ns as f64 / 1e9);
         self.belief.p.copy_from_slice(model.probabilities());
         Ok(())
     }

@@ -158,7 +158,7 @@ impl Plan {
     /// A human-readable account of the resolved pipeline and its execution order.
     pub fn describe(&self) -> String {
         let mut s = format!("pipeline {}\n", self.source.display());
-        s += &format!("scheduler: dt = {} s\n", self.dt_ns as f64 * 1e-9);
+        s += &format!("scheduler: dt = {} s\n", self.dt_ns as f64 / 1e9);
         s += &format!("map: object_max_extent = {} m\n", self.map.object_max_extent);
         s += "events:\n";
         for e in &self.events {

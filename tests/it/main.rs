@@ -8,6 +8,7 @@ mod nav_e2e;
 mod nav_eager;
 mod nav_props;
 mod registry;
+mod scheduler;
 
 /// A fresh temporary folder.
 pub fn tmp() -> tempfile::TempDir {
