@@ -233,6 +233,7 @@ struct EagerPasses {
     base_gamma: Vec<f32>,
     motion: Vec<f32>,
     syn: Vec<f32>,
+    combined: Vec<f32>,
 }
 
 impl EagerPasses {
@@ -255,6 +256,7 @@ impl EagerPasses {
             base_gamma,
             motion: (0..n).map(|c| scene.motion.value(c)).collect(),
             syn: (0..n).map(|c| scene.syn.value(c)).collect(),
+            combined: vec![0.0; n],
         }
     }
 
@@ -273,13 +275,23 @@ impl EagerPasses {
             let v = &mut self.motion[c as usize];
             *v = (*v + lambda * e).clamp(0.0, 1.0);
         }
-        // Dense combine: the maximum first (a branch-free pass), then its lowest cell.
-        let combined = |c: usize| self.base[c].max(self.motion[c]).max(self.syn[c]);
-        let mut top = f32::NEG_INFINITY;
-        for c in 0..self.base.len() {
-            top = top.max(if eligible[c] { combined(c) } else { f32::NEG_INFINITY });
+        // Dense combine into the combined map (branch-free, vectorised), then its arg-max: the
+        // maximum lane by lane, then the lowest cell holding it.
+        let fmax = |a: f32, b: f32| if a > b { a } else { b };
+        let layers = self.base.iter().zip(&self.motion).zip(&self.syn);
+        for ((o, ((&b, &m), &y)), &e) in self.combined.iter_mut().zip(layers).zip(eligible) {
+            *o = if e { fmax(fmax(b, m), y) } else { -1.0 };
         }
-        let cell = (0..self.base.len()).position(|c| eligible[c] && combined(c) == top).unwrap_or(0);
+        let mut lanes = [f32::NEG_INFINITY; 16];
+        let chunks = self.combined.chunks_exact(16);
+        let rest = chunks.remainder().iter().fold(f32::NEG_INFINITY, |t, &v| fmax(t, v));
+        for ch in chunks {
+            for (l, &v) in lanes.iter_mut().zip(ch) {
+                *l = fmax(*l, v);
+            }
+        }
+        let top = lanes.iter().fold(rest, |t, &v| fmax(t, v));
+        let cell = self.combined.iter().position(|&v| v == top).unwrap_or(0);
         Peak { cell, value: top }
     }
 }

@@ -220,3 +220,54 @@ pub fn load_objects(path: &Path) -> Result<Vec<ObjectSpec>, InputError> {
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pgm_map_trinary_rows_flipped_and_negate() {
+        let d = tempfile::tempdir().unwrap();
+        // 3 × 2 image, top row first: [0, 254, 205] over [254, 254, 0].
+        let img = image::GrayImage::from_raw(3, 2, vec![0, 254, 205, 254, 254, 0]).unwrap();
+        let pgm = d.path().join("m.pgm");
+        img.save_with_format(&pgm, image::ImageFormat::Pnm).unwrap();
+        let yaml = d.path().join("m.yaml");
+        std::fs::write(&yaml, "image: m.pgm\nresolution: 0.1\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+        let g = load_map(&yaml).unwrap();
+        assert_eq!((g.geometry.width, g.geometry.height), (3, 2));
+        assert_eq!(g.geometry.origin, [-1.0, 2.0]);
+        // Grid row 0 is the image's bottom row; 205 gives p = 50/255 = 0.19608 ≥ 0.196: unknown.
+        assert_eq!(g.occ, vec![0, 0, 1, 1, 0, -1]);
+        std::fs::write(&yaml, "image: m.pgm\nresolution: 0.1\norigin: [-1.0, 2.0, 0.0]\nnegate: 1\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+        let g = load_map(&yaml).unwrap();
+        // negate: p = v/255, so 254 is occupied and 0 free; 205 gives 0.804 > 0.65: occupied.
+        assert_eq!(g.occ, vec![1, 1, 0, 0, 1, 1]);
+    }
+
+    #[test]
+    fn rotated_maps_and_bad_modes_are_refused_with_their_line() {
+        let d = tempfile::tempdir().unwrap();
+        let yaml = d.path().join("m.yaml");
+        std::fs::write(&yaml, "image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0.5]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+        let e = load_map(&yaml).unwrap_err();
+        assert_eq!(e.line, Some(3));
+        assert!(e.msg.contains("yaw"), "{}", e.msg);
+        std::fs::write(&yaml, "image: m.pgm\nmode: scale\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+        let e = load_map(&yaml).unwrap_err();
+        assert_eq!(e.line, Some(2));
+        std::fs::write(&yaml, "image: m.pgm\nresolution: 0.1\n").unwrap();
+        let e = load_map(&yaml).unwrap_err();
+        assert!(e.msg.contains("origin"), "{}", e.msg);
+    }
+
+    #[test]
+    fn csv_columns_in_any_order_and_seconds_to_ns() {
+        let d = tempfile::tempdir().unwrap();
+        let f = d.path().join("o.csv");
+        std::fs::write(&f, "vy,vx,y,x,t,extra\n4,3,2,1,0.004,z\n").unwrap();
+        let o = load_odom(&f).unwrap();
+        assert_eq!(o[0], OdomSample { t_ns: 4_000_000, x: 1.0, y: 2.0, vx: 3.0, vy: 4.0 });
+        assert_eq!(seconds_to_ns(0.1), 100_000_000);
+    }
+}

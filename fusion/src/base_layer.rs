@@ -116,7 +116,7 @@ impl BaseLayer {
         }
         // Linear inflation around object cells, from infl_max at distance 0 to infl_min at r_infl.
         let res = geom.resolution;
-        let reach = (cfg.r_infl / res).floor() as i64;
+        let reach = (cfg.r_infl / res).floor().min(geom.width.max(geom.height) as f64) as i64;
         for src in 0..geom.len() {
             let inflates = match map.classes[src] {
                 CellClass::Object => true,

@@ -134,7 +134,10 @@ impl SynergyLayer {
         let geom = *map.geometry();
         let eligible = (0..geom.len()).map(|i| !map.occupied(i)).collect();
         let gamma = cfg.decay_reading.retention(cfg.gamma_syn);
-        let reach = (cfg.r_syn / geom.resolution + 1e-9).floor() as i64;
+        // A flood never leaves the grid, so a radius beyond the grid's extent is clamped to it
+        // (this also bounds the per-seed window's memory for absurd radii).
+        let extent = geom.width.max(geom.height) as f64;
+        let reach = (cfg.r_syn / geom.resolution + 1e-9).floor().min(extent) as i64;
         let side = (2 * reach + 1) as usize;
         Self {
             cfg: cfg.clone(),

@@ -1,6 +1,7 @@
 //! guider's integration tests: one binary, a module per topic.
 
 mod cli;
+mod config_fuzz;
 mod configs;
 mod determinism;
 mod docs;
