@@ -128,3 +128,21 @@ fn eef_runs_one_row_per_tick_in_input_order() {
     assert_eq!(lines.count(), samples.len(), "one row per 250 Hz sample");
     assert!(out.join("probs.png").is_file());
 }
+
+#[test]
+fn bundled_examples_are_what_the_demo_writes() {
+    let d = crate::tmp();
+    guider::commands::demo(d.path()).unwrap();
+    for f in ["warehouse.yaml", "warehouse.png", "odom.csv", "tcp.csv", "objects.json"] {
+        let ours = std::fs::read(crate::root().join("examples/data").join(f)).unwrap();
+        let fresh = std::fs::read(d.path().join("inputs").join(f)).unwrap();
+        assert!(ours == fresh, "examples/data/{f} is stale: regenerate with `guider demo --out DIR` and copy DIR/inputs");
+    }
+    // And the stage command runs on them as documented in the README.
+    let map = crate::root().join("examples/data/warehouse.yaml");
+    let odom = crate::root().join("examples/data/odom.csv");
+    let out = d.path().join("nav");
+    let (code, stdout, err) = guider(&["nav", "--map", map.to_str().unwrap(), "--odom", odom.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("layer updates"), "{stdout}");
+}
