@@ -36,7 +36,10 @@ struct Lcg(u64);
 impl Lcg {
     /// A uniform number in `[0, 1)` from the top 53 bits.
     fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -47,9 +50,21 @@ fn objects(n: usize, seed: u64) -> Vec<ObjectSpec> {
     let mut rng = Lcg(seed);
     (0..n)
         .map(|i| {
-            let centroid = [0.3 + rng.next_f64(), rng.next_f64() - 0.5, 0.02 + 0.06 * rng.next_f64()];
-            let p0 = if rng.next_f64() < 0.1 { 0.01 + 0.03 * rng.next_f64() } else { 0.1 + 0.8 * rng.next_f64() };
-            ObjectSpec { id: format!("obj{i:02}"), centroid, p0 }
+            let centroid = [
+                0.3 + rng.next_f64(),
+                rng.next_f64() - 0.5,
+                0.02 + 0.06 * rng.next_f64(),
+            ];
+            let p0 = if rng.next_f64() < 0.1 {
+                0.01 + 0.03 * rng.next_f64()
+            } else {
+                0.1 + 0.8 * rng.next_f64()
+            };
+            ObjectSpec {
+                id: format!("obj{i:02}"),
+                centroid,
+                p0,
+            }
         })
         .collect()
 }
@@ -75,7 +90,10 @@ impl EefScene {
     fn new() -> Self {
         let mut s = Self {
             fd: FiniteDifference::new(),
-            evo: EefEvolution::new(EefEvolutionConfig::default(), &objects(OBJECTS, 0x6755_1de5)),
+            evo: EefEvolution::new(
+                EefEvolutionConfig::default(),
+                &objects(OBJECTS, 0x6755_1de5),
+            ),
             k: 0,
         };
         for _ in 0..WARM_UP {
@@ -105,7 +123,11 @@ fn eef_tick(c: &mut Criterion) {
     group.finish();
     let p = scene.evo.probabilities();
     let live = p.iter().filter(|&&p| p > 0.0).count();
-    eprintln!("after {} ticks: {live}/{OBJECTS} objects with p > 0, max p = {:.3}", scene.k, p.iter().fold(0.0f64, |m, &v| m.max(v)));
+    eprintln!(
+        "after {} ticks: {live}/{OBJECTS} objects with p > 0, max p = {:.3}",
+        scene.k,
+        p.iter().fold(0.0f64, |m, &v| m.max(v))
+    );
 }
 
 criterion_group! {

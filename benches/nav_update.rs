@@ -49,7 +49,9 @@ const OBJECT_MAX_EXTENT: f64 = 2.0;
 /// Marks every cell whose centre lies in `[x0, x1] × [y0, y1]` with `v`.
 fn fill_rect(g: &GridGeometry, occ: &mut [i8], [x0, y0, x1, y1]: [f64; 4], v: i8) {
     let lo = |a: f64, o: f64| ((a - o) / g.resolution - 0.5).ceil().max(0.0) as usize;
-    let hi = |a: f64, o: f64, n: usize| (((a - o) / g.resolution - 0.5).floor() as i64).min(n as i64 - 1);
+    let hi = |a: f64, o: f64, n: usize| {
+        (((a - o) / g.resolution - 0.5).floor() as i64).min(n as i64 - 1)
+    };
     let (c0, c1) = (lo(x0, g.origin[0]), hi(x1, g.origin[0], g.width));
     let (r0, r1) = (lo(y0, g.origin[1]), hi(y1, g.origin[1], g.height));
     for r in r0 as i64..=r1 {
@@ -61,7 +63,12 @@ fn fill_rect(g: &GridGeometry, occ: &mut [i8], [x0, y0, x1, y1]: [f64; 4], v: i8
 
 /// A square warehouse of `side` × `side` cells at 5 cm, origin (0, 0).
 fn warehouse(side: usize) -> OccupancyGrid {
-    let geometry = GridGeometry { width: side, height: side, resolution: RES, origin: [0.0, 0.0] };
+    let geometry = GridGeometry {
+        width: side,
+        height: side,
+        resolution: RES,
+        origin: [0.0, 0.0],
+    };
     let w = side as f64 * RES;
     let mut occ = vec![0i8; geometry.len()];
     let g = &geometry;
@@ -74,7 +81,10 @@ fn warehouse(side: usize) -> OccupancyGrid {
     let n = (w / TABLE_PITCH).floor() as usize;
     for i in 0..n {
         for j in 0..n {
-            let (cx, cy) = ((i as f64 + 0.5) * TABLE_PITCH, (j as f64 + 0.5) * TABLE_PITCH);
+            let (cx, cy) = (
+                (i as f64 + 0.5) * TABLE_PITCH,
+                (j as f64 + 0.5) * TABLE_PITCH,
+            );
             fill_rect(g, &mut occ, [cx - 0.5, cy - 0.3, cx + 0.5, cy + 0.3], 1);
         }
     }
@@ -123,7 +133,11 @@ impl Loop {
     fn at(&self, s: f64) -> ([f64; 2], [f64; 2]) {
         let total = *self.cum.last().unwrap();
         let s = s.rem_euclid(total);
-        let i = self.cum.partition_point(|&c| c <= s).clamp(1, self.pts.len() - 1) - 1;
+        let i = self
+            .cum
+            .partition_point(|&c| c <= s)
+            .clamp(1, self.pts.len() - 1)
+            - 1;
         let (a, b) = (self.pts[i], self.pts[i + 1]);
         let len = self.cum[i + 1] - self.cum[i];
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
@@ -181,7 +195,11 @@ impl NavScene {
         self.base.update();
         self.motion.update(ev);
         self.syn.update(&self.base, &self.motion);
-        MaxView::new(vec![&self.base as &dyn GridBelief, &self.motion, &self.syn], &[]).peak()
+        MaxView::new(
+            vec![&self.base as &dyn GridBelief, &self.motion, &self.syn],
+            &[],
+        )
+        .peak()
     }
 
     /// Runs `n` updates timing each part; prints the split and how often the flood fired.
@@ -205,9 +223,18 @@ impl NavScene {
             let t4 = Instant::now();
             self.syn.update(&self.base, &self.motion);
             let t5 = Instant::now();
-            black_box(MaxView::new(vec![&self.base as &dyn GridBelief, &self.motion, &self.syn], &[]).peak());
+            black_box(
+                MaxView::new(
+                    vec![&self.base as &dyn GridBelief, &self.motion, &self.syn],
+                    &[],
+                )
+                .peak(),
+            );
             let t6 = Instant::now();
-            for (acc, d) in t.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2, t5 - t4, t6 - t5]) {
+            for (acc, d) in t
+                .iter_mut()
+                .zip([t1 - t0, t2 - t1, t3 - t2, t5 - t4, t6 - t5])
+            {
                 *acc += d;
             }
         }
@@ -264,9 +291,19 @@ impl EagerPasses {
     /// arg-max of the combined map over eligible cells.
     fn run(&mut self, ev: &SparseField, eligible: &[bool]) -> Peak {
         let m = MotionLayerConfig::default();
-        let (gm, gs, lambda) = (m.gamma_decay as f32, SynergyLayerConfig::default().gamma_syn as f32, m.lambda as f32);
+        let (gm, gs, lambda) = (
+            m.gamma_decay as f32,
+            SynergyLayerConfig::default().gamma_syn as f32,
+            m.lambda as f32,
+        );
         // One fused pass decays the three layers.
-        for (((b, g), m), y) in self.base.iter_mut().zip(&self.base_gamma).zip(self.motion.iter_mut()).zip(self.syn.iter_mut()) {
+        for (((b, g), m), y) in self
+            .base
+            .iter_mut()
+            .zip(&self.base_gamma)
+            .zip(self.motion.iter_mut())
+            .zip(self.syn.iter_mut())
+        {
             *b *= g;
             *m *= gm;
             *y *= gs;
@@ -284,7 +321,10 @@ impl EagerPasses {
         }
         let mut lanes = [f32::NEG_INFINITY; 16];
         let chunks = self.combined.chunks_exact(16);
-        let rest = chunks.remainder().iter().fold(f32::NEG_INFINITY, |t, &v| fmax(t, v));
+        let rest = chunks
+            .remainder()
+            .iter()
+            .fold(f32::NEG_INFINITY, |t, &v| fmax(t, v));
         for ch in chunks {
             for (l, &v) in lanes.iter_mut().zip(ch) {
                 *l = fmax(*l, v);
@@ -303,7 +343,10 @@ fn nav_update(c: &mut Criterion) {
         .map(|&side| {
             let t = Instant::now();
             let s = NavScene::new(side);
-            eprintln!("setup {side}x{side} + {WARM_UP} warm-up updates: {:.2} s", t.elapsed().as_secs_f64());
+            eprintln!(
+                "setup {side}x{side} + {WARM_UP} warm-up updates: {:.2} s",
+                t.elapsed().as_secs_f64()
+            );
             s
         })
         .collect();
@@ -322,13 +365,16 @@ fn nav_update(c: &mut Criterion) {
         if side > 1000 {
             group.sample_size(10);
         }
-        group.bench_function(BenchmarkId::new("reference_eager", format!("{side}x{side}")), |b| {
-            b.iter(|| {
-                let lazy = scene.update();
-                let ev = scene.evidence.field();
-                black_box((lazy, eager.run(ev, &scene.eligible)))
-            })
-        });
+        group.bench_function(
+            BenchmarkId::new("reference_eager", format!("{side}x{side}")),
+            |b| {
+                b.iter(|| {
+                    let lazy = scene.update();
+                    let ev = scene.evidence.field();
+                    black_box((lazy, eager.run(ev, &scene.eligible)))
+                })
+            },
+        );
     }
     group.finish();
 }

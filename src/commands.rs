@@ -74,7 +74,11 @@ pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
     let reg = registry()?;
     Ok(match config {
         Some(p) => load_config(p, reg)?,
-        None => load_config_str(DEFAULT_CONFIG, Path::new("configs/guider.toml (built in)"), reg)?,
+        None => load_config_str(
+            DEFAULT_CONFIG,
+            Path::new("configs/guider.toml (built in)"),
+            reg,
+        )?,
     })
 }
 
@@ -84,7 +88,11 @@ pub fn check(config: &Path, print_plan: bool) -> Result<String, CliError> {
     if print_plan {
         Ok(plan.describe())
     } else {
-        Ok(format!("{}: ok ({} stages)\n", config.display(), plan.stages.len()))
+        Ok(format!(
+            "{}: ok ({} stages)\n",
+            config.display(),
+            plan.stages.len()
+        ))
     }
 }
 
@@ -93,7 +101,10 @@ pub fn plugins() -> Result<String, CliError> {
     let reg = registry()?;
     let mut s = String::new();
     for p in reg.iter() {
-        s += &format!("{}\n    {}\n    paper: {}\n", p.name, p.description, p.paper);
+        s += &format!(
+            "{}\n    {}\n    paper: {}\n",
+            p.name, p.description, p.paper
+        );
         for port in p.inputs {
             s += &format!(
                 "    input  {}{}: {} — {}\n",
@@ -125,7 +136,12 @@ pub struct NavSummary {
 }
 
 /// `guider nav --map MAP.yaml --odom ODOM.csv [--config C] --out DIR`.
-pub fn nav(map: &Path, odom: &Path, config: Option<&Path>, out: &Path) -> Result<NavSummary, CliError> {
+pub fn nav(
+    map: &Path,
+    odom: &Path,
+    config: Option<&Path>,
+    out: &Path,
+) -> Result<NavSummary, CliError> {
     let mut plan = load_plan(config)?;
     let area = plan
         .area
@@ -136,12 +152,29 @@ pub fn nav(map: &Path, odom: &Path, config: Option<&Path>, out: &Path) -> Result
     let map_ctx = MapContext::new(grid, plan.map.object_max_extent);
     let odom_samples = io::load_odom(odom)?;
     let path_xy: Vec<[f64; 2]> = odom_samples.iter().map(|o| [o.x, o.y]).collect();
-    let streams = Streams::new(odom_samples, Vec::new()).map_err(|m| CliError::Input(InputError { file: odom.to_path_buf(), line: None, msg: m }))?;
+    let streams = Streams::new(odom_samples, Vec::new()).map_err(|m| {
+        CliError::Input(InputError {
+            file: odom.to_path_buf(),
+            line: None,
+            msg: m,
+        })
+    })?;
+    streams.tick_count(plan.dt_ns).map_err(|m| {
+        CliError::Input(InputError {
+            file: odom.to_path_buf(),
+            line: None,
+            msg: m,
+        })
+    })?;
     let regions = RegionIndex::new(&plan.regions, &map_ctx);
     let names: Vec<String> = plan.stages.iter().map(|s| s.name.clone()).collect();
-    let grid_stages: Vec<usize> = (0..plan.stages.len()).filter(|&i| plan.stages[i].spec.output == PortKind::Grid).collect();
+    let grid_stages: Vec<usize> = (0..plan.stages.len())
+        .filter(|&i| plan.stages[i].spec.output == PortKind::Grid)
+        .collect();
     let mut pipeline = Pipeline::new(plan);
-    pipeline.setup(Some(&map_ctx), None).map_err(|e| CliError::Run(e.to_string()))?;
+    pipeline
+        .setup(Some(&map_ctx), None)
+        .map_err(|e| CliError::Run(e.to_string()))?;
 
     let mut peaks = Vec::new();
     let mut region_rows: Vec<String> = Vec::new();
@@ -150,7 +183,9 @@ pub fn nav(map: &Path, odom: &Path, config: Option<&Path>, out: &Path) -> Result
             return Ok(());
         }
         let h = p.handle(area);
-        let g = h.grid().ok_or_else(|| CliError::Run("area stage has no grid belief".into()))?;
+        let g = h
+            .grid()
+            .ok_or_else(|| CliError::Run("area stage has no grid belief".into()))?;
         let t = r.t_ns as f64 / 1e9;
         if let Some(pk) = g.peak() {
             let [x, y] = g.geometry().centre(pk.cell);
@@ -175,13 +210,24 @@ pub fn nav(map: &Path, odom: &Path, config: Option<&Path>, out: &Path) -> Result
         let h = pipeline.handle(i);
         let Some(belief) = h.grid() else { continue };
         belief.write_dense(&mut dense);
-        let file = if i == area { out.join("belief.npy") } else { out.join("layers").join(format!("{}.npy", names[i])) };
+        let file = if i == area {
+            out.join("belief.npy")
+        } else {
+            out.join("layers").join(format!("{}.npy", names[i]))
+        };
         crate::npy::write_f32_2d(&file, g.height, g.width, &dense).map_err(out_err(&file))?;
         if i == area {
             let peak = belief.peak().map(|p| g.centre(p.cell));
             let png = out.join("belief.png");
-            crate::plot::belief_png(&png, &dense, &g, &path_xy, peak, "Synergy Map (combined belief)")
-                .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+            crate::plot::belief_png(
+                &png,
+                &dense,
+                &g,
+                &path_xy,
+                peak,
+                "Synergy Map (combined belief)",
+            )
+            .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
         }
     }
     let mut csv = String::from("t,x,y,value\n");
@@ -216,7 +262,12 @@ pub struct EefSummary {
 }
 
 /// `guider eef --objects OBJECTS.json --tcp TCP.csv [--config C] --out DIR`.
-pub fn eef(objects: &Path, tcp: &Path, config: Option<&Path>, out: &Path) -> Result<EefSummary, CliError> {
+pub fn eef(
+    objects: &Path,
+    tcp: &Path,
+    config: Option<&Path>,
+    out: &Path,
+) -> Result<EefSummary, CliError> {
     let mut plan = load_plan(config)?;
     let obj_stage = plan
         .objects
@@ -225,9 +276,24 @@ pub fn eef(objects: &Path, tcp: &Path, config: Option<&Path>, out: &Path) -> Res
     let obj_stage = plan.objects.expect("kept");
     let objs = io::load_objects(objects)?;
     let samples = io::load_tcp(tcp)?;
-    let streams = Streams::new(Vec::new(), samples).map_err(|m| CliError::Input(InputError { file: tcp.to_path_buf(), line: None, msg: m }))?;
+    let streams = Streams::new(Vec::new(), samples).map_err(|m| {
+        CliError::Input(InputError {
+            file: tcp.to_path_buf(),
+            line: None,
+            msg: m,
+        })
+    })?;
+    streams.tick_count(plan.dt_ns).map_err(|m| {
+        CliError::Input(InputError {
+            file: tcp.to_path_buf(),
+            line: None,
+            msg: m,
+        })
+    })?;
     let mut pipeline = Pipeline::new(plan);
-    pipeline.setup(None, Some(&objs)).map_err(|e| CliError::Run(e.to_string()))?;
+    pipeline
+        .setup(None, Some(&objs))
+        .map_err(|e| CliError::Run(e.to_string()))?;
     let ids: Vec<String> = objs.iter().map(|o| o.id.clone()).collect();
     let mut rows = Vec::new();
     let ticks = pipeline.run(&streams, |r, p| -> Result<(), CliError> {
@@ -240,25 +306,32 @@ pub fn eef(objects: &Path, tcp: &Path, config: Option<&Path>, out: &Path) -> Res
     })?;
     let _ = ticks;
     std::fs::create_dir_all(out).map_err(out_err(out))?;
-    let mut csv = String::from("t");
-    for id in &ids {
-        csv += &format!(",{id}");
-    }
-    csv.push('\n');
-    for (t, p) in &rows {
-        csv += &t.to_string();
-        for v in p {
-            csv += &format!(",{v}");
-        }
-        csv.push('\n');
-    }
     let f = out.join("probs.csv");
-    std::fs::write(&f, csv).map_err(out_err(&f))?;
+    // The csv writer quotes ids that hold a comma or a quote.
+    let write = || -> Result<(), csv::Error> {
+        let mut w = csv::Writer::from_path(&f)?;
+        w.write_record(std::iter::once("t").chain(ids.iter().map(String::as_str)))?;
+        for (t, p) in &rows {
+            w.write_record(std::iter::once(t.to_string()).chain(p.iter().map(|v| v.to_string())))?;
+        }
+        w.flush()?;
+        Ok(())
+    };
+    write().map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
     let t: Vec<f64> = rows.iter().map(|r| r.0).collect();
-    let series: Vec<Vec<f64>> = (0..ids.len()).map(|i| rows.iter().map(|r| r.1[i]).collect()).collect();
+    let series: Vec<Vec<f64>> = (0..ids.len())
+        .map(|i| rows.iter().map(|r| r.1[i]).collect())
+        .collect();
     let png = out.join("probs.png");
-    crate::plot::probs_png(&png, &t, &ids, &series, &[], "End-effector probability evolution")
-        .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+    crate::plot::probs_png(
+        &png,
+        &t,
+        &ids,
+        &series,
+        &[],
+        "End-effector probability evolution",
+    )
+    .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
     Ok(EefSummary { ids, rows })
 }
 

@@ -19,17 +19,38 @@ pub struct Landmark {
 
 /// The four tables of [`warehouse`].
 pub const LANDMARKS: [Landmark; 4] = [
-    Landmark { name: "L1", centre: [7.0, 6.0], half: [0.5, 0.3] },
-    Landmark { name: "L2", centre: [7.0, -6.0], half: [0.5, 0.3] },
-    Landmark { name: "L3", centre: [-7.0, 6.0], half: [0.5, 0.3] },
-    Landmark { name: "L4", centre: [-7.0, -6.0], half: [0.5, 0.3] },
+    Landmark {
+        name: "L1",
+        centre: [7.0, 6.0],
+        half: [0.5, 0.3],
+    },
+    Landmark {
+        name: "L2",
+        centre: [7.0, -6.0],
+        half: [0.5, 0.3],
+    },
+    Landmark {
+        name: "L3",
+        centre: [-7.0, 6.0],
+        half: [0.5, 0.3],
+    },
+    Landmark {
+        name: "L4",
+        centre: [-7.0, -6.0],
+        half: [0.5, 0.3],
+    },
 ];
 
 /// A 24 m × 24 m warehouse at 5 cm (480 × 480 cells, origin (−12, −12)): outer walls, two shelf
 /// rows (long occupied components, so walls), four tables (small components, so objects) and an
 /// unknown patch in one corner.
 pub fn warehouse() -> OccupancyGrid {
-    let geometry = GridGeometry { width: 480, height: 480, resolution: 0.05, origin: [-12.0, -12.0] };
+    let geometry = GridGeometry {
+        width: 480,
+        height: 480,
+        resolution: 0.05,
+        origin: [-12.0, -12.0],
+    };
     let mut occ = vec![0i8; geometry.len()];
     let mut fill = |x0: f64, y0: f64, x1: f64, y1: f64, v: i8| {
         for (cell, o) in occ.iter_mut().enumerate() {
@@ -47,7 +68,13 @@ pub fn warehouse() -> OccupancyGrid {
     fill(-4.0, -9.6, 4.0, -9.0, 1);
     fill(-11.8, -11.8, -10.0, -10.0, -1); // unknown corner
     for l in LANDMARKS {
-        fill(l.centre[0] - l.half[0], l.centre[1] - l.half[1], l.centre[0] + l.half[0], l.centre[1] + l.half[1], 1);
+        fill(
+            l.centre[0] - l.half[0],
+            l.centre[1] - l.half[1],
+            l.centre[0] + l.half[0],
+            l.centre[1] + l.half[1],
+            1,
+        );
     }
     OccupancyGrid { geometry, occ }
 }
@@ -82,12 +109,19 @@ pub fn write_map(dir: &Path, stem: &str, grid: &OccupancyGrid) -> std::io::Resul
 /// A drive through `waypoints` at cruise `speed` (m/s) with a linear speed ramp of `ramp` s at
 /// the start and end of the whole drive, sampled at `hz`. Velocities are the exact path velocity.
 pub fn drive(waypoints: &[[f64; 2]], speed: f64, ramp: f64, hz: f64) -> Vec<OdomSample> {
-    let seg: Vec<f64> = waypoints.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).collect();
+    let seg: Vec<f64> = waypoints
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .collect();
     let total: f64 = seg.iter().sum();
     // Trapezoidal speed profile over arc length s: accelerate over `ramp` s, cruise, decelerate.
     let accel = speed / ramp;
     let s_ramp = 0.5 * speed * ramp;
-    let (t_ramp, cruise) = if 2.0 * s_ramp <= total { (ramp, (total - 2.0 * s_ramp) / speed) } else { ((total / accel).sqrt(), 0.0) };
+    let (t_ramp, cruise) = if 2.0 * s_ramp <= total {
+        (ramp, (total - 2.0 * s_ramp) / speed)
+    } else {
+        ((total / accel).sqrt(), 0.0)
+    };
     let v_peak = accel * t_ramp;
     let t_total = 2.0 * t_ramp + cruise;
     let n = (t_total * hz).floor() as usize;
@@ -97,7 +131,10 @@ pub fn drive(waypoints: &[[f64; 2]], speed: f64, ramp: f64, hz: f64) -> Vec<Odom
         let (s, v) = if t < t_ramp {
             (0.5 * accel * t * t, accel * t)
         } else if t < t_ramp + cruise {
-            (0.5 * accel * t_ramp * t_ramp + v_peak * (t - t_ramp), v_peak)
+            (
+                0.5 * accel * t_ramp * t_ramp + v_peak * (t - t_ramp),
+                v_peak,
+            )
         } else {
             let td = (t_total - t).max(0.0);
             (total - 0.5 * accel * td * td, accel * td)
@@ -108,7 +145,10 @@ pub fn drive(waypoints: &[[f64; 2]], speed: f64, ramp: f64, hz: f64) -> Vec<Odom
             i += 1;
         }
         let (a, b) = (waypoints[i], waypoints[i + 1]);
-        let dir = [(b[0] - a[0]) / seg[i].max(1e-12), (b[1] - a[1]) / seg[i].max(1e-12)];
+        let dir = [
+            (b[0] - a[0]) / seg[i].max(1e-12),
+            (b[1] - a[1]) / seg[i].max(1e-12),
+        ];
         out.push(OdomSample {
             t_ns: (t * 1e9).round() as i64,
             x: a[0] + dir[0] * s_left,
@@ -131,7 +171,14 @@ pub fn approach_point(from: [f64; 2], l: &Landmark) -> [f64; 2] {
 pub fn write_odom(path: &Path, odom: &[OdomSample]) -> std::io::Result<()> {
     let mut s = String::from("t,x,y,vx,vy\n");
     for o in odom {
-        s += &format!("{},{},{},{},{}\n", o.t_ns as f64 / 1e9, o.x, o.y, o.vx, o.vy);
+        s += &format!(
+            "{},{},{},{},{}\n",
+            o.t_ns as f64 / 1e9,
+            o.x,
+            o.y,
+            o.vx,
+            o.vy
+        );
     }
     std::fs::write(path, s)
 }
@@ -139,9 +186,21 @@ pub fn write_odom(path: &Path, odom: &[OdomSample]) -> std::io::Result<()> {
 /// Three objects on a table in the base frame: two salient, one with minimal evidence.
 pub fn table_objects() -> Vec<ObjectSpec> {
     vec![
-        ObjectSpec { id: "cube_blue_left".into(), centroid: [0.60, -0.15, 0.05], p0: 0.62 },
-        ObjectSpec { id: "cube_yellow".into(), centroid: [0.60, 0.00, 0.05], p0: 0.58 },
-        ObjectSpec { id: "marker".into(), centroid: [0.60, 0.15, 0.05], p0: 0.03 },
+        ObjectSpec {
+            id: "cube_blue_left".into(),
+            centroid: [0.60, -0.15, 0.05],
+            p0: 0.62,
+        },
+        ObjectSpec {
+            id: "cube_yellow".into(),
+            centroid: [0.60, 0.00, 0.05],
+            p0: 0.58,
+        },
+        ObjectSpec {
+            id: "marker".into(),
+            centroid: [0.60, 0.15, 0.05],
+            p0: 0.03,
+        },
     ]
 }
 
@@ -154,7 +213,10 @@ pub fn reach(start: [f64; 3], goal: [f64; 3], duration: f64, hold: f64) -> Vec<T
             let t = (k * dt_ns) as f64 / 1e9;
             let tau = (t / duration).min(1.0);
             let s = 10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5);
-            TcpSample { t_ns: k * dt_ns, p: [0, 1, 2].map(|i| start[i] + s * (goal[i] - start[i])) }
+            TcpSample {
+                t_ns: k * dt_ns,
+                p: [0, 1, 2].map(|i| start[i] + s * (goal[i] - start[i])),
+            }
         })
         .collect()
 }
@@ -174,5 +236,8 @@ pub fn write_objects(path: &Path, objects: &[ObjectSpec]) -> std::io::Result<()>
         .iter()
         .map(|o| serde_json::json!({"id": o.id, "centroid": o.centroid, "p0": o.p0}))
         .collect();
-    std::fs::write(path, serde_json::to_string_pretty(&v).map_err(std::io::Error::other)?)
+    std::fs::write(
+        path,
+        serde_json::to_string_pretty(&v).map_err(std::io::Error::other)?,
+    )
 }

@@ -20,7 +20,11 @@ pub struct InputError {
 
 impl InputError {
     fn new(file: &Path, line: Option<u64>, msg: impl Into<String>) -> Self {
-        Self { file: file.to_path_buf(), line, msg: msg.into() }
+        Self {
+            file: file.to_path_buf(),
+            line,
+            msg: msg.into(),
+        }
     }
 }
 
@@ -34,6 +38,9 @@ impl fmt::Display for InputError {
 }
 
 impl std::error::Error for InputError {}
+
+/// Largest |t| accepted in a time column (s): about 31 years, well inside 64-bit nanoseconds.
+pub const MAX_SECONDS: f64 = 1e9;
 
 /// Seconds (as written in a file) to integer nanoseconds.
 pub fn seconds_to_ns(t: f64) -> i64 {
@@ -57,7 +64,8 @@ struct MapYaml {
 /// y. Trinary interpretation as map_server does it: `p = (255 − v)/255` (or `v/255` when
 /// `negate: 1`); occupied when `p > occupied_thresh`, free when `p < free_thresh`, else unknown.
 pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
-    let text = std::fs::read_to_string(yaml).map_err(|e| InputError::new(yaml, None, format!("cannot read map YAML: {e}")))?;
+    let text = std::fs::read_to_string(yaml)
+        .map_err(|e| InputError::new(yaml, None, format!("cannot read map YAML: {e}")))?;
     let m: MapYaml = serde_norway::from_str(&text).map_err(|e| {
         InputError::new(
             yaml,
@@ -66,34 +74,73 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
         )
     })?;
     let key_line = |key: &str| {
-        text.lines().position(|l| l.trim_start().starts_with(&format!("{key}:"))).map(|i| i as u64 + 1)
+        text.lines()
+            .position(|l| l.trim_start().starts_with(&format!("{key}:")))
+            .map(|i| i as u64 + 1)
     };
     if !(m.resolution.is_finite() && m.resolution > 0.0) {
-        return Err(InputError::new(yaml, key_line("resolution"), format!("resolution must be a positive number of metres per cell, got {}", m.resolution)));
+        return Err(InputError::new(
+            yaml,
+            key_line("resolution"),
+            format!(
+                "resolution must be a positive number of metres per cell, got {}",
+                m.resolution
+            ),
+        ));
     }
     if m.origin.len() != 3 || !m.origin.iter().all(|v| v.is_finite()) {
-        return Err(InputError::new(yaml, key_line("origin"), "origin must be [x, y, yaw] with finite values"));
+        return Err(InputError::new(
+            yaml,
+            key_line("origin"),
+            "origin must be [x, y, yaw] with finite values",
+        ));
     }
     if m.origin[2].abs() > 1e-9 {
-        return Err(InputError::new(yaml, key_line("origin"), "a rotated map (origin yaw != 0) is not supported; rotate the image instead"));
+        return Err(InputError::new(
+            yaml,
+            key_line("origin"),
+            "a rotated map (origin yaw != 0) is not supported; rotate the image instead",
+        ));
     }
     if !(m.free_thresh >= 0.0 && m.occupied_thresh <= 1.0 && m.free_thresh <= m.occupied_thresh) {
-        return Err(InputError::new(yaml, key_line("free_thresh"), "expected 0 <= free_thresh <= occupied_thresh <= 1"));
+        return Err(InputError::new(
+            yaml,
+            key_line("free_thresh"),
+            "expected 0 <= free_thresh <= occupied_thresh <= 1",
+        ));
     }
     if !(m.negate == 0 || m.negate == 1) {
-        return Err(InputError::new(yaml, key_line("negate"), "negate must be 0 or 1"));
+        return Err(InputError::new(
+            yaml,
+            key_line("negate"),
+            "negate must be 0 or 1",
+        ));
     }
     if let Some(mode) = &m.mode {
         if mode != "trinary" {
-            return Err(InputError::new(yaml, key_line("mode"), format!("only mode: trinary is supported, got `{mode}`")));
+            return Err(InputError::new(
+                yaml,
+                key_line("mode"),
+                format!("only mode: trinary is supported, got `{mode}`"),
+            ));
         }
     }
     let img_path = yaml.parent().unwrap_or(Path::new("")).join(&m.image);
     if !img_path.is_file() {
-        return Err(InputError::new(yaml, key_line("image"), format!("map image {} does not exist", img_path.display())));
+        return Err(InputError::new(
+            yaml,
+            key_line("image"),
+            format!("map image {} does not exist", img_path.display()),
+        ));
     }
     let img = image::open(&img_path)
-        .map_err(|e| InputError::new(&img_path, None, format!("expected a PGM or PNG map image: {e}")))?
+        .map_err(|e| {
+            InputError::new(
+                &img_path,
+                None,
+                format!("expected a PGM or PNG map image: {e}"),
+            )
+        })?
         .to_luma8();
     let (w, h) = (img.width() as usize, img.height() as usize);
     if w == 0 || h == 0 {
@@ -102,7 +149,11 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
     let mut occ = vec![0i8; w * h];
     for (x, y, p) in img.enumerate_pixels() {
         let v = p.0[0] as f64;
-        let prob = if m.negate == 1 { v / 255.0 } else { (255.0 - v) / 255.0 };
+        let prob = if m.negate == 1 {
+            v / 255.0
+        } else {
+            (255.0 - v) / 255.0
+        };
         let o = if prob > m.occupied_thresh {
             1
         } else if prob < m.free_thresh {
@@ -115,7 +166,12 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
         occ[row * w + x as usize] = o;
     }
     Ok(OccupancyGrid {
-        geometry: GridGeometry { width: w, height: h, resolution: m.resolution, origin: [m.origin[0], m.origin[1]] },
+        geometry: GridGeometry {
+            width: w,
+            height: h,
+            resolution: m.resolution,
+            origin: [m.origin[0], m.origin[1]],
+        },
         occ,
     })
 }
@@ -127,16 +183,29 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
         .trim(csv::Trim::All)
         .from_path(path)
         .map_err(|e| InputError::new(path, None, format!("cannot read CSV: {e}")))?;
-    let header = rdr.headers().map_err(|e| InputError::new(path, Some(1), format!("bad CSV header: {e}")))?.clone();
+    let header = rdr
+        .headers()
+        .map_err(|e| InputError::new(path, Some(1), format!("bad CSV header: {e}")))?
+        .clone();
     let expected = columns.join(",");
     if header.is_empty() {
-        return Err(InputError::new(path, None, format!("empty file; expected the header `{expected}` and at least one row")));
+        return Err(InputError::new(
+            path,
+            None,
+            format!("empty file; expected the header `{expected}` and at least one row"),
+        ));
     }
     let mut idx = Vec::new();
     for c in columns {
         match header.iter().position(|h| h == *c) {
             Some(i) => idx.push(i),
-            None => return Err(InputError::new(path, Some(1), format!("missing column `{c}`; expected the header `{expected}`"))),
+            None => {
+                return Err(InputError::new(
+                    path,
+                    Some(1),
+                    format!("missing column `{c}`; expected the header `{expected}`"),
+                ))
+            }
         }
     }
     let mut rows = Vec::new();
@@ -150,20 +219,51 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
         let mut vals = Vec::with_capacity(columns.len());
         for (c, &i) in columns.iter().zip(&idx) {
             let s = rec.get(i).unwrap_or("");
-            let v: f64 = s.parse().map_err(|_| InputError::new(path, Some(line), format!("column `{c}`: expected a number, found `{s}`")))?;
+            let v: f64 = s.parse().map_err(|_| {
+                InputError::new(
+                    path,
+                    Some(line),
+                    format!("column `{c}`: expected a number, found `{s}`"),
+                )
+            })?;
             if !v.is_finite() {
-                return Err(InputError::new(path, Some(line), format!("column `{c}`: expected a finite number, found `{s}`")));
+                return Err(InputError::new(
+                    path,
+                    Some(line),
+                    format!("column `{c}`: expected a finite number, found `{s}`"),
+                ));
             }
             vals.push(v);
         }
+        if vals[0].abs() >= MAX_SECONDS {
+            return Err(InputError::new(
+                path,
+                Some(line),
+                format!(
+                    "column `{}`: time {} s is out of range; expected |t| < {MAX_SECONDS} s",
+                    columns[0], vals[0]
+                ),
+            ));
+        }
         if vals[0] < last_t {
-            return Err(InputError::new(path, Some(line), format!("time goes backwards ({} after {last_t}); rows must be in time order", vals[0])));
+            return Err(InputError::new(
+                path,
+                Some(line),
+                format!(
+                    "time goes backwards ({} after {last_t}); rows must be in time order",
+                    vals[0]
+                ),
+            ));
         }
         last_t = vals[0];
         rows.push((line, vals));
     }
     if rows.is_empty() {
-        return Err(InputError::new(path, None, format!("no data rows; expected the header `{expected}` and at least one row")));
+        return Err(InputError::new(
+            path,
+            None,
+            format!("no data rows; expected the header `{expected}` and at least one row"),
+        ));
     }
     Ok(rows)
 }
@@ -172,7 +272,13 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
 pub fn load_odom(path: &Path) -> Result<Vec<OdomSample>, InputError> {
     Ok(read_numeric_csv(path, &["t", "x", "y", "vx", "vy"])?
         .into_iter()
-        .map(|(_, v)| OdomSample { t_ns: seconds_to_ns(v[0]), x: v[1], y: v[2], vx: v[3], vy: v[4] })
+        .map(|(_, v)| OdomSample {
+            t_ns: seconds_to_ns(v[0]),
+            x: v[1],
+            y: v[2],
+            vx: v[3],
+            vy: v[4],
+        })
         .collect())
 }
 
@@ -180,7 +286,10 @@ pub fn load_odom(path: &Path) -> Result<Vec<OdomSample>, InputError> {
 pub fn load_tcp(path: &Path) -> Result<Vec<TcpSample>, InputError> {
     Ok(read_numeric_csv(path, &["t", "x", "y", "z"])?
         .into_iter()
-        .map(|(_, v)| TcpSample { t_ns: seconds_to_ns(v[0]), p: [v[1], v[2], v[3]] })
+        .map(|(_, v)| TcpSample {
+            t_ns: seconds_to_ns(v[0]),
+            p: [v[1], v[2], v[3]],
+        })
         .collect())
 }
 
@@ -197,26 +306,41 @@ fn unit_probability<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Er
     if (0.0..=1.0).contains(&v) {
         Ok(v)
     } else {
-        Err(serde::de::Error::custom(format!("p0 = {v} is outside [0, 1]")))
+        Err(serde::de::Error::custom(format!(
+            "p0 = {v} is outside [0, 1]"
+        )))
     }
 }
 
 /// Reads `OBJECTS.json`: `[{"id": "...", "centroid": [x, y, z], "p0": 0.62}, ...]`; other keys
 /// are ignored.
 pub fn load_objects(path: &Path) -> Result<Vec<ObjectSpec>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, None, format!("cannot read objects JSON: {e}")))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::new(path, None, format!("cannot read objects JSON: {e}")))?;
     let objs: Vec<ObjectIn> = serde_json::from_str(&text).map_err(|e| {
         InputError::new(path, Some(e.line() as u64), format!("expected [{{\"id\": string, \"centroid\": [x, y, z], \"p0\": number in [0, 1]}}, ...]: {e}"))
     })?;
     if objs.is_empty() {
-        return Err(InputError::new(path, None, "no objects; expected at least one"));
+        return Err(InputError::new(
+            path,
+            None,
+            "no objects; expected at least one",
+        ));
     }
     let mut out: Vec<ObjectSpec> = Vec::with_capacity(objs.len());
     for (i, o) in objs.into_iter().enumerate() {
         if out.iter().any(|p| p.id == o.id) {
-            return Err(InputError::new(path, None, format!("object [{i}]: id `{}` is used twice", o.id)));
+            return Err(InputError::new(
+                path,
+                None,
+                format!("object [{i}]: id `{}` is used twice", o.id),
+            ));
         }
-        out.push(ObjectSpec { id: o.id, centroid: o.centroid, p0: o.p0 });
+        out.push(ObjectSpec {
+            id: o.id,
+            centroid: o.centroid,
+            p0: o.p0,
+        });
     }
     Ok(out)
 }
@@ -267,7 +391,16 @@ mod tests {
         let f = d.path().join("o.csv");
         std::fs::write(&f, "vy,vx,y,x,t,extra\n4,3,2,1,0.004,z\n").unwrap();
         let o = load_odom(&f).unwrap();
-        assert_eq!(o[0], OdomSample { t_ns: 4_000_000, x: 1.0, y: 2.0, vx: 3.0, vy: 4.0 });
+        assert_eq!(
+            o[0],
+            OdomSample {
+                t_ns: 4_000_000,
+                x: 1.0,
+                y: 2.0,
+                vx: 3.0,
+                vy: 4.0
+            }
+        );
         assert_eq!(seconds_to_ns(0.1), 100_000_000);
     }
 }

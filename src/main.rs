@@ -69,7 +69,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Demo { out } => commands::demo(out),
-        Command::Nav { map, odom, config, out } => commands::nav(map, odom, config.as_deref(), out).map(|s| {
+        Command::Nav {
+            map,
+            odom,
+            config,
+            out,
+        } => commands::nav(map, odom, config.as_deref(), out).map(|s| {
             format!(
                 "{} ticks, {} layer updates; outputs in {}\n",
                 s.ticks,
@@ -77,8 +82,19 @@ fn main() -> ExitCode {
                 out.display()
             )
         }),
-        Command::Eef { objects, tcp, config, out } => commands::eef(objects, tcp, config.as_deref(), out)
-            .map(|s| format!("{} ticks for {} objects; outputs in {}\n", s.rows.len(), s.ids.len(), out.display())),
+        Command::Eef {
+            objects,
+            tcp,
+            config,
+            out,
+        } => commands::eef(objects, tcp, config.as_deref(), out).map(|s| {
+            format!(
+                "{} ticks for {} objects; outputs in {}\n",
+                s.rows.len(),
+                s.ids.len(),
+                out.display()
+            )
+        }),
         Command::Check { config, print_plan } => commands::check(config, *print_plan),
         Command::Plugins => commands::plugins(),
     };

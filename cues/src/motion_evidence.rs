@@ -27,6 +27,9 @@ pub enum EvidenceAt {
     PathSegments,
 }
 
+/// Most path samples accepted (τ_max / Δt_pred).
+pub const MAX_PATH_SAMPLES: f64 = 100_000.0;
+
 /// Parameters of `nav.motion_evidence`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -65,7 +68,10 @@ impl MotionEvidenceConfig {
         for (i, &t) in self.horizons.iter().enumerate() {
             Range::POSITIVE.check(&format!("horizons[{i}]"), t)?;
             if i > 0 && t <= self.horizons[i - 1] {
-                return Err(ParamError::new(format!("horizons[{i}]"), "horizons must be increasing"));
+                return Err(ParamError::new(
+                    format!("horizons[{i}]"),
+                    "horizons must be increasing",
+                ));
             }
         }
         for (i, &a) in self.weights.iter().enumerate() {
@@ -73,6 +79,13 @@ impl MotionEvidenceConfig {
         }
         Range::POSITIVE.check("d_max", self.d_max)?;
         Range::POSITIVE.check("dt_pred", self.dt_pred)?;
+        let samples = self.horizons.last().expect("checked non-empty") / self.dt_pred;
+        if samples > MAX_PATH_SAMPLES {
+            return Err(ParamError::new(
+                "dt_pred",
+                format!("{} s gives {samples:.3e} path samples up to the last horizon; expected at most {MAX_PATH_SAMPLES} (dt_pred >= τ_max / {MAX_PATH_SAMPLES})", self.dt_pred),
+            ));
+        }
         Ok(())
     }
 }
@@ -89,7 +102,12 @@ pub struct MotionEvidence {
 impl MotionEvidence {
     /// A calculator for one grid.
     pub fn new(cfg: MotionEvidenceConfig, geom: GridGeometry) -> Self {
-        Self { cfg, geom, scratch: vec![0.0; geom.len()], field: SparseField::default() }
+        Self {
+            cfg,
+            geom,
+            scratch: vec![0.0; geom.len()],
+            field: SparseField::default(),
+        }
     }
 
     /// The predicted poses with their horizon index, for a base at (x, y) moving at (vx, vy).
@@ -108,7 +126,11 @@ impl MotionEvidence {
                 let mut out = Vec::with_capacity(n);
                 for k in 1..=n {
                     let s = k as f64 * c.dt_pred;
-                    let i = c.horizons.iter().position(|&t| s <= t + 1e-9).unwrap_or(c.horizons.len() - 1);
+                    let i = c
+                        .horizons
+                        .iter()
+                        .position(|&t| s <= t + 1e-9)
+                        .unwrap_or(c.horizons.len() - 1);
                     out.push((i, [x + vx * s, y + vy * s]));
                 }
                 out
@@ -126,7 +148,9 @@ impl MotionEvidence {
         let d_max = self.cfg.d_max;
         for (i, [px, py]) in self.poses(x, y, vx, vy) {
             let alpha = self.cfg.weights[i];
-            let Some((r0, r1, c0, c1)) = g.window(px, py, d_max) else { continue };
+            let Some((r0, r1, c0, c1)) = g.window(px, py, d_max) else {
+                continue;
+            };
             for r in r0..=r1 {
                 let cy = g.origin[1] + (r as f64 + 0.5) * g.resolution;
                 for col in c0..=c1 {
@@ -149,7 +173,9 @@ impl MotionEvidence {
         }
         self.field.cells.sort_unstable();
         let scratch = &self.scratch;
-        self.field.values.extend(self.field.cells.iter().map(|&c| scratch[c as usize]));
+        self.field
+            .values
+            .extend(self.field.cells.iter().map(|&c| scratch[c as usize]));
         &self.field
     }
 
@@ -167,11 +193,17 @@ struct MotionEvidenceStage {
 
 impl Cue for MotionEvidenceStage {
     fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
-        self.calc = Some(MotionEvidence::new(self.cfg.clone(), *ctx.require_map()?.geometry()));
+        self.calc = Some(MotionEvidence::new(
+            self.cfg.clone(),
+            *ctx.require_map()?.geometry(),
+        ));
         Ok(())
     }
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
-        let calc = self.calc.as_mut().ok_or_else(|| StageError::msg("not set up"))?;
+        let calc = self
+            .calc
+            .as_mut()
+            .ok_or_else(|| StageError::msg("not set up"))?;
         match ctx.obs.odom {
             Some(o) => {
                 calc.evaluate(o.x, o.y, o.vx, o.vy);
@@ -193,7 +225,11 @@ impl Cue for MotionEvidenceStage {
 fn build(t: &toml::Table) -> Result<Stage, ParamError> {
     let cfg: MotionEvidenceConfig = params::parse(t)?;
     cfg.validate()?;
-    Ok(Stage::Cue(Box::new(MotionEvidenceStage { cfg, calc: None, empty: SparseField::default() })))
+    Ok(Stage::Cue(Box::new(MotionEvidenceStage {
+        cfg,
+        calc: None,
+        empty: SparseField::default(),
+    })))
 }
 
 guider_core::inventory::submit! {
@@ -220,7 +256,12 @@ mod tests {
     use super::*;
 
     fn geom() -> GridGeometry {
-        GridGeometry { width: 400, height: 400, resolution: 0.05, origin: [-10.0, -10.0] }
+        GridGeometry {
+            width: 400,
+            height: 400,
+            resolution: 0.05,
+            origin: [-10.0, -10.0],
+        }
     }
 
     #[test]
@@ -231,7 +272,10 @@ mod tests {
         let g = geom();
         let at = |x: f64, y: f64| {
             let c = g.cell_at(x, y).unwrap() as u32;
-            f.cells.binary_search(&c).map(|i| f.values[i]).unwrap_or(0.0)
+            f.cells
+                .binary_search(&c)
+                .map(|i| f.values[i])
+                .unwrap_or(0.0)
         };
         // Cell centre (6.025, 0.025) is 0.03536 m from (6, 0): 0.85 · (1 − 0.03536)
         let d = (0.025f64.powi(2) * 2.0).sqrt();
@@ -250,7 +294,10 @@ mod tests {
 
     #[test]
     fn path_segments_form_a_tube() {
-        let cfg = MotionEvidenceConfig { evidence_at: EvidenceAt::PathSegments, ..Default::default() };
+        let cfg = MotionEvidenceConfig {
+            evidence_at: EvidenceAt::PathSegments,
+            ..Default::default()
+        };
         let mut m = MotionEvidence::new(cfg, geom());
         let f = m.evaluate(0.0, 0.0, 0.2, 0.0).clone();
         let g = geom();

@@ -116,7 +116,9 @@ impl BaseLayer {
         }
         // Linear inflation around object cells, from infl_max at distance 0 to infl_min at r_infl.
         let res = geom.resolution;
-        let reach = (cfg.r_infl / res).floor().min(geom.width.max(geom.height) as f64) as i64;
+        let reach = (cfg.r_infl / res)
+            .floor()
+            .min(geom.width.max(geom.height) as f64) as i64;
         for src in 0..geom.len() {
             let inflates = match map.classes[src] {
                 CellClass::Object => true,
@@ -168,7 +170,15 @@ impl BaseLayer {
             cfg.decay_reading.retention(cfg.gamma_free),
             cfg.decay_reading.retention(cfg.gamma_obj),
         ];
-        Self { geom, b0, class, retention, current: [1.0; 3], n: 0, best }
+        Self {
+            geom,
+            b0,
+            class,
+            retention,
+            current: [1.0; 3],
+            n: 0,
+            best,
+        }
     }
 
     /// One layer update: free and object-region cells decay once.
@@ -229,7 +239,13 @@ impl GridBelief for BaseLayer {
     }
     fn peak(&self) -> Option<Peak> {
         self.best.iter().fold(None, |acc, b| {
-            Peak::best(acc, b.map(|(cell, _)| Peak { cell, value: self.value(cell) }))
+            Peak::best(
+                acc,
+                b.map(|(cell, _)| Peak {
+                    cell,
+                    value: self.value(cell),
+                }),
+            )
         })
     }
     fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
@@ -250,7 +266,10 @@ impl BeliefLayer for BaseLayerStage {
         Ok(())
     }
     fn advance(&mut self, _ctx: &TickContext<'_>) -> Result<(), StageError> {
-        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update();
+        self.layer
+            .as_mut()
+            .ok_or_else(|| StageError::msg("not set up"))?
+            .update();
         Ok(())
     }
     fn belief(&self) -> Output<'_> {
@@ -298,7 +317,12 @@ mod tests {
 
     fn map() -> MapContext {
         // 40 × 40 cells at 5 cm; one object cell at (20, 20), a wall along row 0, an unknown cell.
-        let g = GridGeometry { width: 40, height: 40, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 40,
+            height: 40,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         let mut occ = vec![0i8; g.len()];
         occ[20 * 40 + 20] = 1;
         occ[..40].fill(1);
@@ -330,9 +354,16 @@ mod tests {
         let v0 = b.value(near) as f64;
         b.update();
         b.update();
-        assert!((b.value(near) as f64 - v0 * 0.25).abs() < 1e-7, "γ_obj² = 0.25");
+        assert!(
+            (b.value(near) as f64 - v0 * 0.25).abs() < 1e-7,
+            "γ_obj² = 0.25"
+        );
         assert!((b.value(20 * 40 + 36) as f64 - 0.02 * 0.55 * 0.55).abs() < 1e-9);
-        assert_eq!(b.value(20 * 40 + 20), 1.0, "occupied cells keep their value");
+        assert_eq!(
+            b.value(20 * 40 + 20),
+            1.0,
+            "occupied cells keep their value"
+        );
         // The peak is never on an occupied cell: the highest inflated cell, lowest index first.
         let p = GridBelief::peak(&b).unwrap();
         assert!((p.value as f64 - v0 * 0.25).abs() < 1e-7);
@@ -341,11 +372,17 @@ mod tests {
 
     #[test]
     fn lose_reading_inverts_the_factor() {
-        let cfg = BaseLayerConfig { decay_reading: DecayReading::Lose, ..Default::default() };
+        let cfg = BaseLayerConfig {
+            decay_reading: DecayReading::Lose,
+            ..Default::default()
+        };
         let mut b = BaseLayer::new(&cfg, &map());
         b.update();
         assert!((b.value(20 * 40 + 36) as f64 - 0.02 * 0.45).abs() < 1e-9);
-        let bad = BaseLayerConfig { gamma_obj: 0.0, ..Default::default() };
+        let bad = BaseLayerConfig {
+            gamma_obj: 0.0,
+            ..Default::default()
+        };
         assert_eq!(bad.validate().unwrap_err().key, "gamma_obj");
     }
 }

@@ -237,6 +237,15 @@ impl EefEvolutionConfig {
         unit.check("beta_other", self.beta_other)?;
         nn.check("tau", self.tau)?;
         unit.check("p_floor", self.p_floor)?;
+        if self.low_evidence > self.p_cap {
+            return Err(ParamError::new(
+                "low_evidence",
+                format!(
+                    "{} exceeds p_cap = {}; a low-evidence object would start above its own cap",
+                    self.low_evidence, self.p_cap
+                ),
+            ));
+        }
         if !(self.p_floor <= self.p_cap && self.p_floor <= self.p_max) {
             return Err(ParamError::new(
                 "p_floor",

@@ -6,6 +6,8 @@
 //! `raw · γ^(n − stamp)`. An update therefore costs the cells it touches, whatever the map size.
 //! The running peak is kept exactly: a uniform decay preserves the order of the cells, and writes
 //! never lower a value (the layers' equations guarantee it; a lowering write falls back to a scan).
+//! Ties are decided on the exact stored values: two cells whose values differ before a decay keep
+//! their order even if both round to the same `f32` afterwards (the peak value is the same).
 //!
 //! Written by hand because no crate offers lazily decayed grids with a kept arg-max.
 
@@ -31,6 +33,9 @@ pub struct LazyDecayGrid {
     /// Cells written at each recent update, newest last.
     buckets: VecDeque<(u32, Vec<u32>)>,
     bucket_entries: usize,
+    /// Compact when the buckets hold this many entries: twice the live entries left by the last
+    /// compaction, so compaction costs amortised O(1) per write.
+    compact_at: usize,
 }
 
 impl LazyDecayGrid {
@@ -44,7 +49,10 @@ impl LazyDecayGrid {
             pow.push(p);
             p *= gamma;
         }
-        let peak = eligible.iter().position(|&e| e).map(|cell| Peak { cell, value: 0.0 });
+        let peak = eligible
+            .iter()
+            .position(|&e| e)
+            .map(|cell| Peak { cell, value: 0.0 });
         Self {
             geom,
             gamma,
@@ -56,6 +64,7 @@ impl LazyDecayGrid {
             peak,
             buckets: VecDeque::new(),
             bucket_entries: 0,
+            compact_at: 4096,
         }
     }
 
@@ -100,7 +109,10 @@ impl LazyDecayGrid {
             }
         }
         if let Some(p) = self.peak {
-            self.peak = Some(Peak { cell: p.cell, value: self.value(p.cell) });
+            self.peak = Some(Peak {
+                cell: p.cell,
+                value: self.value(p.cell),
+            });
         }
     }
 
@@ -118,14 +130,17 @@ impl LazyDecayGrid {
             self.bucket_entries += 1;
         }
         if self.eligible[cell] {
-            let cand = Peak { cell, value: self.value(cell) };
+            let cand = Peak {
+                cell,
+                value: self.value(cell),
+            };
             match self.peak {
                 Some(p) if p.cell == cell && cand.value < old => self.rescan_peak(),
                 Some(p) if !cand.beats(&p) => {}
                 _ => self.peak = Some(cand),
             }
         }
-        if self.bucket_entries > self.geom.len().max(1024) {
+        if self.bucket_entries > self.compact_at {
             self.compact();
         }
     }
@@ -134,7 +149,13 @@ impl LazyDecayGrid {
         let mut best: Option<Peak> = None;
         for cell in 0..self.geom.len() {
             if self.eligible[cell] {
-                best = Peak::best(best, Some(Peak { cell, value: self.value(cell) }));
+                best = Peak::best(
+                    best,
+                    Some(Peak {
+                        cell,
+                        value: self.value(cell),
+                    }),
+                );
             }
         }
         self.peak = best;
@@ -149,6 +170,7 @@ impl LazyDecayGrid {
             total += cells.len();
         }
         self.bucket_entries = total;
+        self.compact_at = (2 * total).max(4096);
     }
 
     /// The kept peak over eligible cells.
@@ -159,12 +181,19 @@ impl LazyDecayGrid {
     /// Every cell whose value may be `>= threshold` (values never exceed 1), increasing order.
     pub fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
         let start = out.len();
-        let th = (threshold as f64).max(FORGET_BELOW);
+        let th = threshold.max(FORGET_BELOW as f32);
         for (u, cells) in self.buckets.iter().rev() {
-            if self.factor(self.n - u) < th {
+            // A value written at update u is at most 1·γ^(n−u), read through the same rounding
+            // to f32, so the bucket can be skipped exactly when that bound rounds below `th`.
+            if ((self.factor(self.n - u)) as f32) < th {
                 break;
             }
-            out.extend(cells.iter().copied().filter(|&c| self.stamp[c as usize] == *u));
+            out.extend(
+                cells
+                    .iter()
+                    .copied()
+                    .filter(|&c| self.stamp[c as usize] == *u),
+            );
         }
         out[start..].sort_unstable();
     }
@@ -175,7 +204,12 @@ mod tests {
     use super::*;
 
     fn grid(w: usize, h: usize, gamma: f64) -> LazyDecayGrid {
-        let g = GridGeometry { width: w, height: h, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: w,
+            height: h,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         LazyDecayGrid::new(g, gamma, vec![true; w * h])
     }
 
@@ -189,7 +223,13 @@ mod tests {
         assert_eq!(g.value(5), 0.4);
         g.begin_update();
         assert_eq!(g.value(5), 0.2);
-        assert_eq!(g.peak(), Some(Peak { cell: 5, value: 0.2 }));
+        assert_eq!(
+            g.peak(),
+            Some(Peak {
+                cell: 5,
+                value: 0.2
+            })
+        );
     }
 
     #[test]

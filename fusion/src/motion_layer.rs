@@ -28,7 +28,11 @@ pub struct MotionLayerConfig {
 
 impl Default for MotionLayerConfig {
     fn default() -> Self {
-        Self { gamma_decay: 0.25, lambda: 0.40, decay_reading: DecayReading::Retain }
+        Self {
+            gamma_decay: 0.25,
+            lambda: 0.40,
+            decay_reading: DecayReading::Retain,
+        }
     }
 }
 
@@ -55,7 +59,10 @@ impl MotionLayer {
     /// A zero layer; `eligible[i]` says whether cell i counts for the peak (not occupied).
     pub fn new(cfg: &MotionLayerConfig, geom: GridGeometry, eligible: Vec<bool>) -> Self {
         let gamma = cfg.decay_reading.retention(cfg.gamma_decay);
-        Self { grid: LazyDecayGrid::new(geom, gamma, eligible), lambda: cfg.lambda as f32 }
+        Self {
+            grid: LazyDecayGrid::new(geom, gamma, eligible),
+            lambda: cfg.lambda as f32,
+        }
     }
 
     /// One layer update: decay, then add λẼ and clip.
@@ -92,13 +99,18 @@ struct MotionLayerStage {
 impl BeliefLayer for MotionLayerStage {
     fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
         let map = ctx.require_map()?;
-        let eligible = (0..map.geometry().len()).map(|i| !map.occupied(i)).collect();
+        let eligible = (0..map.geometry().len())
+            .map(|i| !map.occupied(i))
+            .collect();
         self.layer = Some(MotionLayer::new(&self.cfg, *map.geometry(), eligible));
         Ok(())
     }
     fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let e = ctx.inputs.field("evidence")?;
-        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update(e);
+        self.layer
+            .as_mut()
+            .ok_or_else(|| StageError::msg("not set up"))?
+            .update(e);
         Ok(())
     }
     fn belief(&self) -> Output<'_> {
@@ -112,7 +124,10 @@ impl BeliefLayer for MotionLayerStage {
 fn build(t: &toml::Table) -> Result<Stage, ParamError> {
     let cfg: MotionLayerConfig = params::parse(t)?;
     cfg.validate()?;
-    Ok(Stage::Layer(Box::new(MotionLayerStage { cfg, layer: None })))
+    Ok(Stage::Layer(Box::new(MotionLayerStage {
+        cfg,
+        layer: None,
+    })))
 }
 
 guider_core::inventory::submit! {
@@ -138,12 +153,24 @@ mod tests {
 
     #[test]
     fn first_update_from_zero_is_lambda_times_alpha() {
-        let g = GridGeometry { width: 10, height: 1, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 10,
+            height: 1,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         let mut m = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; 10]);
         // Ẽ = α_3 · E = 0.85 · 1 at the τ = 30 s point.
-        let f = SparseField { cells: vec![4], values: vec![0.85] };
+        let f = SparseField {
+            cells: vec![4],
+            values: vec![0.85],
+        };
         m.update(&f);
-        assert!((m.value(4) - 0.34).abs() < 1e-7, "0.85 · 0.40 = 0.34, got {}", m.value(4));
+        assert!(
+            (m.value(4) - 0.34).abs() < 1e-7,
+            "0.85 · 0.40 = 0.34, got {}",
+            m.value(4)
+        );
         // Second update with the same evidence: 0.25 · 0.34 + 0.34 = 0.425.
         m.update(&f);
         assert!((m.value(4) - 0.425).abs() < 1e-7);
@@ -155,10 +182,22 @@ mod tests {
 
     #[test]
     fn clipped_at_one() {
-        let g = GridGeometry { width: 2, height: 1, resolution: 0.05, origin: [0.0, 0.0] };
-        let cfg = MotionLayerConfig { lambda: 1.0, gamma_decay: 1.0, ..Default::default() };
+        let g = GridGeometry {
+            width: 2,
+            height: 1,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
+        let cfg = MotionLayerConfig {
+            lambda: 1.0,
+            gamma_decay: 1.0,
+            ..Default::default()
+        };
         let mut m = MotionLayer::new(&cfg, g, vec![true; 2]);
-        let f = SparseField { cells: vec![1], values: vec![0.7] };
+        let f = SparseField {
+            cells: vec![1],
+            values: vec![0.7],
+        };
         m.update(&f);
         m.update(&f);
         assert_eq!(m.value(1), 1.0);

@@ -208,7 +208,16 @@ impl SynergyLayer {
                 head += 1;
                 let cell = ((sr + dr) as usize) * g.width + (sc + dc) as usize;
                 self.visit(cell);
-                for (er, ec) in [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
+                for (er, ec) in [
+                    (-1, -1),
+                    (-1, 0),
+                    (-1, 1),
+                    (0, -1),
+                    (0, 1),
+                    (1, -1),
+                    (1, 0),
+                    (1, 1),
+                ] {
                     let (nr, nc) = (dr + er, dc + ec);
                     if ((nr * nr + nc * nc) as f64) > r2 {
                         continue;
@@ -242,7 +251,11 @@ impl SynergyLayer {
         }
         let b = self.grid.value(cell);
         let c = &self.cfg;
-        let v = if (b as f64) < c.eta_lb { c.eta0 as f32 } else { (b + c.eta_inc as f32).min(c.eta_cap as f32) };
+        let v = if (b as f64) < c.eta_lb {
+            c.eta0 as f32
+        } else {
+            (b + c.eta_inc as f32).min(c.eta_cap as f32)
+        };
         self.grid.set(cell, v);
     }
 }
@@ -275,7 +288,10 @@ impl BeliefLayer for SynergyLayerStage {
     fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let base = ctx.inputs.grid("base")?;
         let motion = ctx.inputs.grid("motion")?;
-        self.layer.as_mut().ok_or_else(|| StageError::msg("not set up"))?.update(base, motion);
+        self.layer
+            .as_mut()
+            .ok_or_else(|| StageError::msg("not set up"))?
+            .update(base, motion);
         Ok(())
     }
     fn belief(&self) -> Output<'_> {
@@ -289,7 +305,10 @@ impl BeliefLayer for SynergyLayerStage {
 fn build(t: &toml::Table) -> Result<Stage, ParamError> {
     let cfg: SynergyLayerConfig = params::parse(t)?;
     cfg.validate()?;
-    Ok(Stage::Layer(Box::new(SynergyLayerStage { cfg, layer: None })))
+    Ok(Stage::Layer(Box::new(SynergyLayerStage {
+        cfg,
+        layer: None,
+    })))
 }
 
 guider_core::inventory::submit! {
@@ -330,7 +349,12 @@ mod tests {
     /// A 21×21 free map with one object cell at (10, 10); base and motion layers that make the
     /// given cells seeds.
     fn setup(seeds: &[usize]) -> (MapContext, crate::base_layer::BaseLayer, MotionLayer) {
-        let g = GridGeometry { width: 21, height: 21, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 21,
+            height: 21,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         let mut occ = vec![0i8; g.len()];
         occ[10 * 21 + 10] = 1;
         let map = MapContext::new(OccupancyGrid { geometry: g, occ }, 0.5);
@@ -365,7 +389,11 @@ mod tests {
         syn.update(&base, &motion);
         assert_eq!(syn.value(10 * 21 + 11), 0.7);
         // Without seeds it only decays: 0.7 · 0.75.
-        let quiet = MotionLayer::new(&MotionLayerConfig::default(), *map.geometry(), vec![true; 441]);
+        let quiet = MotionLayer::new(
+            &MotionLayerConfig::default(),
+            *map.geometry(),
+            vec![true; 441],
+        );
         syn.update(&base, &quiet);
         assert!((syn.value(10 * 21 + 11) - 0.525).abs() < 1e-7);
         // The peak is never the occupied seed itself: lowest free cell at 0.525 is (7, 10).
@@ -375,7 +403,14 @@ mod tests {
     #[test]
     fn overlapping_floods_increment_per_seed_up_to_the_cap() {
         // Seeds: the object cell and five free cells whose base value (inflated) is ≥ 0.2.
-        let seeds = [10 * 21 + 10, 10 * 21 + 11, 10 * 21 + 12, 11 * 21 + 10, 11 * 21 + 11, 9 * 21 + 10];
+        let seeds = [
+            10 * 21 + 10,
+            10 * 21 + 11,
+            10 * 21 + 12,
+            11 * 21 + 10,
+            11 * 21 + 11,
+            9 * 21 + 10,
+        ];
         let (map, base, motion) = setup(&seeds);
         let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
         assert_eq!(syn.seeds(&base, &motion).len(), 6);
@@ -384,8 +419,15 @@ mod tests {
         assert!((syn.value(10 * 21 + 11) - 0.9).abs() < 1e-6);
         // (10, 14) is within 3 cells of (10, 11) (dc = 3) and (10, 12) only ((11, 11) is at
         // 1 + 9 = 10 > 9): reset by the first, +0.05 by the second = 0.75.
-        assert!((syn.value(10 * 21 + 14) - 0.75).abs() < 1e-6, "{}", syn.value(10 * 21 + 14));
-        let per_update = SynergyLayerConfig { visit: Visit::PerUpdate, ..Default::default() };
+        assert!(
+            (syn.value(10 * 21 + 14) - 0.75).abs() < 1e-6,
+            "{}",
+            syn.value(10 * 21 + 14)
+        );
+        let per_update = SynergyLayerConfig {
+            visit: Visit::PerUpdate,
+            ..Default::default()
+        };
         let mut once = SynergyLayer::new(&per_update, &map);
         once.update(&base, &motion);
         assert_eq!(once.value(10 * 21 + 11), 0.7);
@@ -393,17 +435,31 @@ mod tests {
 
     #[test]
     fn walls_do_not_seed_by_default() {
-        let g = GridGeometry { width: 60, height: 5, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 60,
+            height: 5,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         let mut occ = vec![0i8; g.len()];
         occ[..60].fill(1); // a 3 m wall: longer than object_max_extent = 0.5
         let map = MapContext::new(OccupancyGrid { geometry: g, occ }, 0.5);
         let base = crate::base_layer::BaseLayer::new(&Default::default(), &map);
         let mut motion = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; g.len()]);
-        motion.update(&SparseField { cells: vec![30], values: vec![1.0] });
+        motion.update(&SparseField {
+            cells: vec![30],
+            values: vec![1.0],
+        });
         let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
         assert!(syn.seeds(&base, &motion).is_empty());
-        let all = SynergyLayerConfig { seed_on_occupied: OccupiedSeeds::All, ..Default::default() };
-        assert_eq!(SynergyLayer::new(&all, &map).seeds(&base, &motion), vec![30]);
+        let all = SynergyLayerConfig {
+            seed_on_occupied: OccupiedSeeds::All,
+            ..Default::default()
+        };
+        assert_eq!(
+            SynergyLayer::new(&all, &map).seeds(&base, &motion),
+            vec![30]
+        );
         syn.update(&base, &motion);
         assert_eq!(syn.value(60 + 30), 0.0);
     }

@@ -44,9 +44,18 @@ impl GridBelief for MaxView<'_> {
         self.layers.iter().fold(0.0f32, |m, l| m.max(l.value(cell)))
     }
     fn peak(&self) -> Option<Peak> {
-        let mut best = self.layers.iter().fold(None, |acc, l| Peak::best(acc, l.peak()));
+        let mut best = self
+            .layers
+            .iter()
+            .fold(None, |acc, l| Peak::best(acc, l.peak()));
         for &c in self.occupied {
-            best = Peak::best(best, Some(Peak { cell: c as usize, value: self.value(c as usize) }));
+            best = Peak::best(
+                best,
+                Some(Peak {
+                    cell: c as usize,
+                    value: self.value(c as usize),
+                }),
+            );
         }
         best
     }
@@ -69,16 +78,23 @@ struct LayerRefs<'a> {
 
 impl GridBelief for LayerRefs<'_> {
     fn geometry(&self) -> &GridGeometry {
-        self.inputs.grid_iter("layers").next().expect("at least one layer, checked at setup").geometry()
+        self.inputs
+            .grid_iter("layers")
+            .next()
+            .expect("at least one layer, checked at setup")
+            .geometry()
     }
     fn value(&self, cell: usize) -> f32 {
-        self.inputs.grid_iter("layers").fold(0.0f32, |m, l| m.max(l.value(cell)))
+        self.inputs
+            .grid_iter("layers")
+            .fold(0.0f32, |m, l| m.max(l.value(cell)))
     }
     fn peak(&self) -> Option<Peak> {
         MaxView::new(self.inputs.grid_iter("layers").collect(), self.occupied).peak()
     }
     fn candidates_at_least(&self, threshold: f32, out: &mut Vec<u32>) {
-        MaxView::new(self.inputs.grid_iter("layers").collect(), &[]).candidates_at_least(threshold, out)
+        MaxView::new(self.inputs.grid_iter("layers").collect(), &[])
+            .candidates_at_least(threshold, out)
     }
     fn write_dense(&self, out: &mut [f32]) {
         out.iter_mut().for_each(|v| *v = 0.0);
@@ -99,7 +115,9 @@ impl BeliefLayer for SynergyMapStage {
     fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
         if self.cfg.peak_on_occupied {
             let map = ctx.require_map()?;
-            self.occupied = (0..map.geometry().len() as u32).filter(|&c| map.occupied(c as usize)).collect();
+            self.occupied = (0..map.geometry().len() as u32)
+                .filter(|&c| map.occupied(c as usize))
+                .collect();
         }
         Ok(())
     }
@@ -115,13 +133,19 @@ impl BeliefLayer for SynergyMapStage {
     }
     fn view<'a>(&'a self, inputs: Inputs<'a>) -> Option<Box<dyn GridBelief + 'a>> {
         inputs.grid_iter("layers").next()?;
-        Some(Box::new(LayerRefs { inputs, occupied: &self.occupied }))
+        Some(Box::new(LayerRefs {
+            inputs,
+            occupied: &self.occupied,
+        }))
     }
 }
 
 fn build(t: &toml::Table) -> Result<Stage, ParamError> {
     let cfg: SynergyMapConfig = params::parse(t)?;
-    Ok(Stage::Layer(Box::new(SynergyMapStage { cfg, occupied: Vec::new() })))
+    Ok(Stage::Layer(Box::new(SynergyMapStage {
+        cfg,
+        occupied: Vec::new(),
+    })))
 }
 
 guider_core::inventory::submit! {
@@ -162,7 +186,12 @@ mod tests {
 
     #[test]
     fn pointwise_max_and_peak_tie_breaking() {
-        let g = GridGeometry { width: 4, height: 4, resolution: 0.05, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 4,
+            height: 4,
+            resolution: 0.05,
+            origin: [0.0, 0.0],
+        };
         let mut elig = vec![true; 16];
         elig[0] = false; // an occupied cell
         let mut a = LazyDecayGrid::new(g, 1.0, elig.clone());
@@ -176,10 +205,22 @@ mod tests {
         assert_eq!(v.value(9), 0.7);
         assert_eq!(v.value(0), 1.0);
         // 0.7 at cells 6 and 9: ties go to the lowest row, then column → cell 6 (row 1, col 2).
-        assert_eq!(v.peak(), Some(Peak { cell: 6, value: 0.7 }));
+        assert_eq!(
+            v.peak(),
+            Some(Peak {
+                cell: 6,
+                value: 0.7
+            })
+        );
         // With occupied cells competing, the 1.0 at cell 0 wins.
         let occ = [0u32];
-        assert_eq!(MaxView::new(vec![&a, &b], &occ).peak(), Some(Peak { cell: 0, value: 1.0 }));
+        assert_eq!(
+            MaxView::new(vec![&a, &b], &occ).peak(),
+            Some(Peak {
+                cell: 0,
+                value: 1.0
+            })
+        );
         let mut c = Vec::new();
         v.candidates_at_least(0.6, &mut c);
         assert_eq!(c, vec![0, 6, 9]);

@@ -130,7 +130,12 @@ impl Plan {
         while let Some(i) = stack.pop() {
             if i < keep.len() && !keep[i] {
                 keep[i] = true;
-                stack.extend(self.stages[i].inputs.iter().flat_map(|(_, f)| f.iter().copied()));
+                stack.extend(
+                    self.stages[i]
+                        .inputs
+                        .iter()
+                        .flat_map(|(_, f)| f.iter().copied()),
+                );
             }
         }
         let mut new_index = vec![usize::MAX; self.stages.len()];
@@ -150,7 +155,8 @@ impl Plan {
                 self.stages.push(st);
             }
         }
-        let remap = |r: Option<usize>| r.and_then(|i| (new_index[i] != usize::MAX).then(|| new_index[i]));
+        let remap =
+            |r: Option<usize>| r.and_then(|i| (new_index[i] != usize::MAX).then(|| new_index[i]));
         self.area = remap(self.area);
         self.objects = remap(self.objects);
     }
@@ -159,7 +165,10 @@ impl Plan {
     pub fn describe(&self) -> String {
         let mut s = format!("pipeline {}\n", self.source.display());
         s += &format!("scheduler: dt = {} s\n", self.dt_ns as f64 / 1e9);
-        s += &format!("map: object_max_extent = {} m\n", self.map.object_max_extent);
+        s += &format!(
+            "map: object_max_extent = {} m\n",
+            self.map.object_max_extent
+        );
         s += "events:\n";
         for e in &self.events {
             let what = match &e.kind {
@@ -194,7 +203,11 @@ impl Plan {
             }
         }
         let name = |i: Option<usize>| i.map_or("-".to_string(), |i| self.stages[i].name.clone());
-        s += &format!("readout: area = {}, objects = {}\n", name(self.area), name(self.objects));
+        s += &format!(
+            "readout: area = {}, objects = {}\n",
+            name(self.area),
+            name(self.objects)
+        );
         s
     }
 }
@@ -221,7 +234,11 @@ pub fn load_config_str(text: &str, path: &Path, registry: &Registry) -> Result<P
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 fn load_chain(path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded, ConfigError> {
@@ -294,7 +311,11 @@ fn index_origins(
     out: &mut Origins,
 ) {
     for (k, v) in t.iter() {
-        let path = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+        let path = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
         out.insert(path.clone(), at(k.span().start));
         if let toml::de::DeValue::Table(inner) = v.get_ref() {
             index_origins(inner, &path, at, out);
@@ -347,7 +368,11 @@ impl Ctx<'_> {
         }
     }
     fn param(&self, prefix: &str, e: ParamError) -> ConfigError {
-        let key = if e.key.is_empty() { prefix.to_string() } else { format!("{prefix}.{}", e.key) };
+        let key = if e.key.is_empty() {
+            prefix.to_string()
+        } else {
+            format!("{prefix}.{}", e.key)
+        };
         self.err(key, e.msg)
     }
 }
@@ -451,40 +476,71 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             }
             (None, Some(p)) => {
                 if p.len() < 3 || !p.iter().flatten().all(|v| v.is_finite()) {
-                    return Err(cx.err(format!("{key}.polygon"), "expected at least 3 finite [x, y] vertices"));
+                    return Err(cx.err(
+                        format!("{key}.polygon"),
+                        "expected at least 3 finite [x, y] vertices",
+                    ));
                 }
                 Shape::Polygon(p.clone())
             }
             _ => return Err(cx.err(key, "give exactly one of `box` or `polygon`")),
         };
         if regions.iter().any(|q: &Region| q.name == r.name) {
-            return Err(cx.err(format!("{key}.name"), format!("region name `{}` is used twice", r.name)));
+            return Err(cx.err(
+                format!("{key}.name"),
+                format!("region name `{}` is used twice", r.name),
+            ));
         }
-        regions.push(Region { name: r.name.clone(), shape });
+        regions.push(Region {
+            name: r.name.clone(),
+            shape,
+        });
     }
 
     // Events: built-ins, then configured ones in name order.
     let mut events = vec![
-        EventDef { name: "tick".into(), kind: EventKind::Tick },
-        EventDef { name: "odom".into(), kind: EventKind::Odom },
-        EventDef { name: "tcp".into(), kind: EventKind::Tcp },
+        EventDef {
+            name: "tick".into(),
+            kind: EventKind::Tick,
+        },
+        EventDef {
+            name: "odom".into(),
+            kind: EventKind::Odom,
+        },
+        EventDef {
+            name: "tcp".into(),
+            kind: EventKind::Tcp,
+        },
     ];
     let ev_table = match top.remove("events") {
         None => toml::Table::new(),
         Some(toml::Value::Table(t)) => t,
-        Some(v) => return Err(cx.err("events", format!("expected a table, found {}", v.type_str()))),
+        Some(v) => {
+            return Err(cx.err(
+                "events",
+                format!("expected a table, found {}", v.type_str()),
+            ))
+        }
     };
     for (name, v) in ev_table {
         let key = format!("events.{name}");
         if events.iter().any(|e| e.name == name) {
-            return Err(cx.err(key, "is a built-in event name (tick, odom, tcp); choose another"));
+            return Err(cx.err(
+                key,
+                "is a built-in event name (tick, odom, tcp); choose another",
+            ));
         }
         let toml::Value::Table(t) = v else {
             return Err(cx.err(key, format!("expected a table, found {}", v.type_str())));
         };
         let e: EventCfg = params::parse(&t).map_err(|e| cx.param(&key, e))?;
         let need = |field: &str, v: Option<f64>| {
-            v.ok_or_else(|| cx.err(format!("{key}.{field}"), format!("required when on = \"{}\"", e.on)))
+            v.ok_or_else(|| {
+                cx.err(
+                    format!("{key}.{field}"),
+                    format!("required when on = \"{}\"", e.on),
+                )
+            })
         };
         let kind = match e.on.as_str() {
             "tick" => EventKind::Tick,
@@ -529,7 +585,12 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     let stage_table = match top.remove("stages") {
         None => toml::Table::new(),
         Some(toml::Value::Table(t)) => t,
-        Some(v) => return Err(cx.err("stages", format!("expected a table, found {}", v.type_str()))),
+        Some(v) => {
+            return Err(cx.err(
+                "stages",
+                format!("expected a table, found {}", v.type_str()),
+            ))
+        }
     };
     struct Pending {
         name: String,
@@ -546,37 +607,86 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         let toml::Value::Table(mut t) = v else {
             return Err(cx.err(key, format!("expected a table, found {}", v.type_str())));
         };
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(cx.err(
+                key,
+                "a stage name may hold only letters, digits, `_` and `-` (it names output files)",
+            ));
+        }
         match t.remove("enabled") {
             None | Some(toml::Value::Boolean(true)) => {}
             Some(toml::Value::Boolean(false)) => {
+                if !t.contains_key("kind") {
+                    return Err(cx.err(
+                        format!("{key}.enabled"),
+                        "disables a stage that no file defines (it has no `kind`); check the stage name",
+                    ));
+                }
                 disabled.insert(name);
                 continue;
             }
-            Some(v) => return Err(cx.err(format!("{key}.enabled"), format!("expected true or false, found {}", v.type_str()))),
+            Some(v) => {
+                return Err(cx.err(
+                    format!("{key}.enabled"),
+                    format!("expected true or false, found {}", v.type_str()),
+                ))
+            }
         }
         let kind = match t.remove("kind") {
             Some(toml::Value::String(s)) => s,
-            Some(v) => return Err(cx.err(format!("{key}.kind"), format!("expected a plugin name string, found {}", v.type_str()))),
+            Some(v) => {
+                return Err(cx.err(
+                    format!("{key}.kind"),
+                    format!("expected a plugin name string, found {}", v.type_str()),
+                ))
+            }
             None => {
                 return Err(cx.err(
                     key,
-                    format!("missing `kind`; registered plugins: {}", registry.names().join(", ")),
+                    format!(
+                        "missing `kind`; registered plugins: {}",
+                        registry.names().join(", ")
+                    ),
                 ))
             }
         };
-        let spec = registry.get(&kind).map_err(|m| cx.err(format!("{key}.kind"), m))?;
+        let spec = registry
+            .get(&kind)
+            .map_err(|m| cx.err(format!("{key}.kind"), m))?;
         let trigger = match t.remove("trigger") {
             None => 0,
-            Some(toml::Value::String(s)) => events.iter().position(|e| e.name == s).ok_or_else(|| {
-                let names: Vec<&str> = events.iter().map(|e| e.name.as_str()).collect();
-                cx.err(format!("{key}.trigger"), format!("unknown event `{s}`; defined events: {}", names.join(", ")))
-            })?,
-            Some(v) => return Err(cx.err(format!("{key}.trigger"), format!("expected an event name string, found {}", v.type_str()))),
+            Some(toml::Value::String(s)) => {
+                events.iter().position(|e| e.name == s).ok_or_else(|| {
+                    let names: Vec<&str> = events.iter().map(|e| e.name.as_str()).collect();
+                    cx.err(
+                        format!("{key}.trigger"),
+                        format!("unknown event `{s}`; defined events: {}", names.join(", ")),
+                    )
+                })?
+            }
+            Some(v) => {
+                return Err(cx.err(
+                    format!("{key}.trigger"),
+                    format!("expected an event name string, found {}", v.type_str()),
+                ))
+            }
         };
         let inputs = match t.remove("inputs") {
             None => toml::Table::new(),
             Some(toml::Value::Table(i)) => i,
-            Some(v) => return Err(cx.err(format!("{key}.inputs"), format!("expected a table of port = \"stage\", found {}", v.type_str()))),
+            Some(v) => {
+                return Err(cx.err(
+                    format!("{key}.inputs"),
+                    format!(
+                        "expected a table of port = \"stage\", found {}",
+                        v.type_str()
+                    ),
+                ))
+            }
         };
         let mut wiring = Vec::new();
         for port in spec.inputs {
@@ -585,7 +695,11 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 None => {
                     return Err(cx.err(
                         pkey,
-                        format!("missing; plugin `{}` takes a {} here", spec.name, port.kind.name()),
+                        format!(
+                            "missing; plugin `{}` takes a {} here",
+                            spec.name,
+                            port.kind.name()
+                        ),
                     ))
                 }
                 Some(toml::Value::String(s)) if !port.many => vec![s.clone()],
@@ -594,7 +708,9 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                     .map(|v| v.as_str().map(str::to_string))
                     .collect::<Option<Vec<_>>>()
                     .ok_or_else(|| cx.err(pkey.clone(), "expected an array of stage names"))?,
-                Some(_) if port.many => return Err(cx.err(pkey, "expected an array of stage names")),
+                Some(_) if port.many => {
+                    return Err(cx.err(pkey, "expected an array of stage names"))
+                }
                 Some(_) => return Err(cx.err(pkey, "expected one stage name")),
             };
             wiring.push((port.name, names));
@@ -604,31 +720,67 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 let ports: Vec<&str> = spec.inputs.iter().map(|p| p.name).collect();
                 return Err(cx.err(
                     format!("{key}.inputs.{k}"),
-                    format!("unknown input port; plugin `{}` has: {}", spec.name, if ports.is_empty() { "none".to_string() } else { ports.join(", ") }),
+                    format!(
+                        "unknown input port; plugin `{}` has: {}",
+                        spec.name,
+                        if ports.is_empty() {
+                            "none".to_string()
+                        } else {
+                            ports.join(", ")
+                        }
+                    ),
                 ));
             }
         }
         let stage = (spec.build)(&t).map_err(|e| cx.param(&key, e))?;
-        pending.insert(name.clone(), Pending { name, spec, trigger, wiring, params: t, stage });
+        pending.insert(
+            name.clone(),
+            Pending {
+                name,
+                spec,
+                trigger,
+                wiring,
+                params: t,
+                stage,
+            },
+        );
     }
 
     // Wiring checks.
     for p in pending.values() {
         for (port, names) in &p.wiring {
-            let spec_port = p.spec.inputs.iter().find(|s| s.name == *port).expect("declared port");
+            let spec_port = p
+                .spec
+                .inputs
+                .iter()
+                .find(|s| s.name == *port)
+                .expect("declared port");
             for n in names {
                 let pkey = format!("stages.{}.inputs.{port}", p.name);
                 if disabled.contains(n) {
-                    return Err(cx.err(pkey, format!("stage `{n}` is disabled (enabled = false); remove it from this input")));
+                    return Err(cx.err(
+                        pkey,
+                        format!(
+                            "stage `{n}` is disabled (enabled = false); remove it from this input"
+                        ),
+                    ));
                 }
                 let Some(src) = pending.get(n) else {
                     let names: Vec<&str> = pending.keys().map(String::as_str).collect();
-                    return Err(cx.err(pkey, format!("no stage `{n}`; stages: {}", names.join(", "))));
+                    return Err(cx.err(
+                        pkey,
+                        format!("no stage `{n}`; stages: {}", names.join(", ")),
+                    ));
                 };
                 if src.spec.output != spec_port.kind {
                     return Err(cx.err(
                         pkey,
-                        format!("stage `{n}` ({}) outputs a {}; this port takes a {}", src.spec.name, src.spec.output.name(), spec_port.kind.name()),
+                        format!(
+                            "stage `{n}` ({}) outputs a {}; this port takes a {}",
+                            src.spec.name,
+                            src.spec.output.name(),
+                            spec_port.kind.name()
+                        ),
                     ));
                 }
             }
@@ -639,13 +791,21 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     let mut indeg: BTreeMap<&str, usize> = pending.keys().map(|k| (k.as_str(), 0)).collect();
     let mut users: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
     for p in pending.values() {
-        let deps: BTreeSet<&str> = p.wiring.iter().flat_map(|(_, n)| n.iter().map(String::as_str)).collect();
+        let deps: BTreeSet<&str> = p
+            .wiring
+            .iter()
+            .flat_map(|(_, n)| n.iter().map(String::as_str))
+            .collect();
         *indeg.get_mut(p.name.as_str()).expect("stage") = deps.len();
         for d in deps {
             users.entry(d).or_default().push(p.name.as_str());
         }
     }
-    let mut ready: BTreeSet<&str> = indeg.iter().filter(|(_, &d)| d == 0).map(|(&k, _)| k).collect();
+    let mut ready: BTreeSet<&str> = indeg
+        .iter()
+        .filter(|(_, &d)| d == 0)
+        .map(|(&k, _)| k)
+        .collect();
     let mut order: Vec<String> = Vec::new();
     while let Some(n) = ready.pop_first() {
         order.push(n.to_string());
@@ -658,10 +818,21 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         }
     }
     if order.len() != pending.len() {
-        let cyc: Vec<&str> = pending.keys().map(String::as_str).filter(|k| !order.iter().any(|o| o == k)).collect();
-        return Err(cx.err(format!("stages.{}.inputs", cyc[0]), format!("input wiring has a cycle through stages {}", cyc.join(", "))));
+        let cyc: Vec<&str> = pending
+            .keys()
+            .map(String::as_str)
+            .filter(|k| !order.iter().any(|o| o == k))
+            .collect();
+        return Err(cx.err(
+            format!("stages.{}.inputs", cyc[0]),
+            format!("input wiring has a cycle through stages {}", cyc.join(", ")),
+        ));
     }
-    let pos: BTreeMap<String, usize> = order.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
+    let pos: BTreeMap<String, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.clone(), i))
+        .collect();
     let mut stages = Vec::with_capacity(order.len());
     for n in &order {
         let p = pending.remove(n).expect("stage");
@@ -680,20 +851,39 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         });
     }
 
-    let find = |key: &str, name: &Option<String>, want: crate::belief::PortKind| -> Result<Option<usize>, ConfigError> {
+    let find = |key: &str,
+                name: &Option<String>,
+                want: crate::belief::PortKind|
+     -> Result<Option<usize>, ConfigError> {
         let Some(n) = name else { return Ok(None) };
-        let i = pos.get(n).copied().ok_or_else(|| cx.err(format!("readout.{key}"), format!("no enabled stage `{n}`")))?;
+        let i = pos
+            .get(n)
+            .copied()
+            .ok_or_else(|| cx.err(format!("readout.{key}"), format!("no enabled stage `{n}`")))?;
         if stages[i].spec.output != want {
-            return Err(cx.err(format!("readout.{key}"), format!("stage `{n}` outputs a {}, expected a {}", stages[i].spec.output.name(), want.name())));
+            return Err(cx.err(
+                format!("readout.{key}"),
+                format!(
+                    "stage `{n}` outputs a {}, expected a {}",
+                    stages[i].spec.output.name(),
+                    want.name()
+                ),
+            ));
         }
         Ok(Some(i))
     };
     let area = find("area", &readout.area, crate::belief::PortKind::Grid)?;
-    let objects = find("objects", &readout.objects, crate::belief::PortKind::Objects)?;
+    let objects = find(
+        "objects",
+        &readout.objects,
+        crate::belief::PortKind::Objects,
+    )?;
     Ok(Plan {
         source: path.to_path_buf(),
         dt_ns,
-        map: MapSettings { object_max_extent: map.object_max_extent },
+        map: MapSettings {
+            object_max_extent: map.object_max_extent,
+        },
         events,
         stages,
         area,

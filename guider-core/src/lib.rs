@@ -29,7 +29,9 @@ pub use error::{ConfigError, Location, ParamError, RunError, StageError};
 pub use grid::{CellClass, GridGeometry, MapContext, OccupancyGrid};
 pub use observation::{ObjectSpec, Observations, OdomSample, Streams, TcpSample};
 pub use params::{ParamSpec, Range};
-pub use plugin::{BeliefLayer, Cue, Handle, Inputs, PluginSpec, PortSpec, SetupContext, Stage, TickContext};
+pub use plugin::{
+    BeliefLayer, Cue, Handle, Inputs, PluginSpec, PortSpec, SetupContext, Stage, TickContext,
+};
 pub use region::{Region, RegionIndex, RegionReadout, Shape};
 pub use registry::Registry;
 pub use schedule::{Pipeline, TickReport};

@@ -1,5 +1,8 @@
 //! Observations: timestamped input streams and the static scene context.
 
+/// The longest run accepted, in ticks (at Δt = 4 ms, about 46 days).
+pub const MAX_TICKS: u64 = 1_000_000_000;
+
 /// One base odometry sample in the map frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OdomSample {
@@ -61,10 +64,37 @@ impl Streams {
     pub fn tcp(&self) -> &[TcpSample] {
         &self.tcp
     }
+    /// The number of base ticks of Δt = `dt_ns` a run over these streams takes: enough to reach
+    /// the last sample (rounded up, so a sample between two ticks is consumed), at most
+    /// [`MAX_TICKS`].
+    pub fn tick_count(&self, dt_ns: i64) -> Result<u64, String> {
+        let Some((t0, t1)) = self.span() else {
+            return Ok(0);
+        };
+        let span = t1.checked_sub(t0).ok_or_else(|| {
+            "the samples span more time than fits in 64-bit nanoseconds".to_string()
+        })?;
+        let n = (span / dt_ns + i64::from(span % dt_ns != 0)) as u64 + 1;
+        if n > MAX_TICKS {
+            return Err(format!(
+                "the samples span {} s, {n} ticks of {} s; at most {MAX_TICKS} ticks are run (check the time column)",
+                span as f64 / 1e9,
+                dt_ns as f64 / 1e9
+            ));
+        }
+        Ok(n)
+    }
+
     /// First and last sample time over all streams.
     pub fn span(&self) -> Option<(i64, i64)> {
-        let firsts = [self.odom.first().map(|s| s.t_ns), self.tcp.first().map(|s| s.t_ns)];
-        let lasts = [self.odom.last().map(|s| s.t_ns), self.tcp.last().map(|s| s.t_ns)];
+        let firsts = [
+            self.odom.first().map(|s| s.t_ns),
+            self.tcp.first().map(|s| s.t_ns),
+        ];
+        let lasts = [
+            self.odom.last().map(|s| s.t_ns),
+            self.tcp.last().map(|s| s.t_ns),
+        ];
         let t0 = firsts.iter().flatten().min().copied()?;
         let t1 = lasts.iter().flatten().max().copied()?;
         Some((t0, t1))

@@ -54,8 +54,16 @@ impl Range {
 
     /// Whether `v` lies in the interval (false for NaN).
     pub fn contains(&self, v: f64) -> bool {
-        let above = if self.lo_closed { v >= self.lo } else { v > self.lo };
-        let below = if self.hi_closed { v <= self.hi } else { v < self.hi };
+        let above = if self.lo_closed {
+            v >= self.lo
+        } else {
+            v > self.lo
+        };
+        let below = if self.hi_closed {
+            v <= self.hi
+        } else {
+            v < self.hi
+        };
         above && below
     }
 
@@ -64,7 +72,10 @@ impl Range {
         if self.contains(v) {
             Ok(())
         } else {
-            Err(ParamError::new(key, format!("{v} is outside the valid range {self}")))
+            Err(ParamError::new(
+                key,
+                format!("{v} is outside the valid range {self}"),
+            ))
         }
     }
 }
@@ -73,7 +84,11 @@ impl fmt::Display for Range {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let l = if self.lo_closed { '[' } else { '(' };
         let r = if self.hi_closed { ']' } else { ')' };
-        let hi = if self.hi.is_infinite() { "inf".to_string() } else { self.hi.to_string() };
+        let hi = if self.hi.is_infinite() {
+            "inf".to_string()
+        } else {
+            self.hi.to_string()
+        };
         write!(f, "{l}{}, {hi}{r}", self.lo)
     }
 }
@@ -87,13 +102,22 @@ pub fn parse<C: DeserializeOwned>(table: &toml::Table) -> Result<C, ParamError> 
         if key == "." {
             key.clear();
         }
-        let msg = e.inner().to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        let msg = e
+            .inner()
+            .to_string()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
         // serde reports an unknown field at the level of its table: name the field itself.
         if let Some(rest) = msg.strip_prefix("unknown field `") {
             if let Some(end) = rest.find('`') {
                 let field = &rest[..end];
                 if !(key == field || key.ends_with(&format!(".{field}"))) {
-                    key = if key.is_empty() { field.to_string() } else { format!("{key}.{field}") };
+                    key = if key.is_empty() {
+                        field.to_string()
+                    } else {
+                        format!("{key}.{field}")
+                    };
                 }
                 let expected = rest[end + 1..].trim_start_matches(", ");
                 return ParamError::new(key, format!("unknown key; {expected}"));
@@ -108,7 +132,10 @@ pub fn check_len(key: &str, len: usize, expected: usize) -> Result<(), ParamErro
     if len == expected {
         Ok(())
     } else {
-        Err(ParamError::new(key, format!("expected {expected} values, found {len}")))
+        Err(ParamError::new(
+            key,
+            format!("expected {expected} values, found {len}"),
+        ))
     }
 }
 

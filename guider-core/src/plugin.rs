@@ -25,11 +25,13 @@ pub struct SetupContext<'a> {
 impl<'a> SetupContext<'a> {
     /// The map, or an error saying this stage needs one.
     pub fn require_map(&self) -> Result<&'a MapContext, StageError> {
-        self.map.ok_or_else(|| StageError::msg("needs an occupancy map (--map)"))
+        self.map
+            .ok_or_else(|| StageError::msg("needs an occupancy map (--map)"))
     }
     /// The objects, or an error saying this stage needs them.
     pub fn require_objects(&self) -> Result<&'a [ObjectSpec], StageError> {
-        self.objects.ok_or_else(|| StageError::msg("needs object hypotheses (--objects)"))
+        self.objects
+            .ok_or_else(|| StageError::msg("needs object hypotheses (--objects)"))
     }
 }
 
@@ -79,7 +81,10 @@ impl<'a> Inputs<'a> {
     fn one(&self, name: &str) -> Result<Output<'_>, StageError> {
         match self.port(name)? {
             [o] => Ok(o.output()),
-            v => Err(StageError::msg(format!("input port `{name}` takes one stage, got {}", v.len()))),
+            v => Err(StageError::msg(format!(
+                "input port `{name}` takes one stage, got {}",
+                v.len()
+            ))),
         }
     }
     /// Every grid wired into a port, without allocating (non-grid handles are skipped; the loader
@@ -91,7 +96,11 @@ impl<'a> Inputs<'a> {
             .flat_map(|(_, v)| v.iter().filter_map(|h| h.grid()))
     }
     fn wrong(name: &str, want: PortKind, got: PortKind) -> StageError {
-        StageError::msg(format!("input `{name}`: expected {}, got {}", want.name(), got.name()))
+        StageError::msg(format!(
+            "input `{name}`: expected {}, got {}",
+            want.name(),
+            got.name()
+        ))
     }
     /// A grid belief input.
     pub fn grid(&self, name: &str) -> Result<&dyn GridBelief, StageError> {
@@ -104,7 +113,10 @@ impl<'a> Inputs<'a> {
     pub fn grids(&self, name: &str) -> Result<Vec<&dyn GridBelief>, StageError> {
         self.port(name)?
             .iter()
-            .map(|h| h.grid().ok_or_else(|| Self::wrong(name, PortKind::Grid, h.output().kind())))
+            .map(|h| {
+                h.grid()
+                    .ok_or_else(|| Self::wrong(name, PortKind::Grid, h.output().kind()))
+            })
             .collect()
     }
     /// An evidence-field input.

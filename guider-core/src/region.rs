@@ -47,14 +47,21 @@ impl Region {
         let (x0, y0, x1, y1) = match &self.shape {
             Shape::Box(b) => (b[0], b[1], b[2], b[3]),
             Shape::Polygon(v) => v.iter().fold(
-                (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+                (
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ),
                 |(a, b, c, d), p| (a.min(p[0]), b.min(p[1]), c.max(p[0]), d.max(p[1])),
             ),
         };
         let cx = (x0 + x1) / 2.0;
         let cy = (y0 + y1) / 2.0;
         let r = ((x1 - x0).hypot(y1 - y0)) / 2.0 + g.resolution;
-        let Some((r0, r1, c0, c1)) = g.window(cx, cy, r) else { return Vec::new() };
+        let Some((r0, r1, c0, c1)) = g.window(cx, cy, r) else {
+            return Vec::new();
+        };
         let mut out = Vec::new();
         for row in r0..=r1 {
             for col in c0..=c1 {
@@ -91,9 +98,17 @@ impl RegionIndex {
         let g = map.geometry();
         let cells = regions
             .iter()
-            .map(|r| r.cells(g).into_iter().filter(|&c| !map.occupied(c as usize)).collect())
+            .map(|r| {
+                r.cells(g)
+                    .into_iter()
+                    .filter(|&c| !map.occupied(c as usize))
+                    .collect()
+            })
             .collect();
-        Self { regions: regions.to_vec(), cells }
+        Self {
+            regions: regions.to_vec(),
+            cells,
+        }
     }
 
     /// The regions.
@@ -113,11 +128,20 @@ impl RegionIndex {
             .iter()
             .map(|cells| {
                 cells.iter().fold(None, |best, &c| {
-                    Peak::best(best, Some(Peak { cell: c as usize, value: belief.value(c as usize) }))
+                    Peak::best(
+                        best,
+                        Some(Peak {
+                            cell: c as usize,
+                            value: belief.value(c as usize),
+                        }),
+                    )
                 })
             })
             .collect();
-        RegionReadout { peak_region, maxima }
+        RegionReadout {
+            peak_region,
+            maxima,
+        }
     }
 }
 
@@ -127,12 +151,23 @@ mod tests {
 
     #[test]
     fn polygon_and_box_containment() {
-        let tri = Region { name: "t".into(), shape: Shape::Polygon(vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]) };
+        let tri = Region {
+            name: "t".into(),
+            shape: Shape::Polygon(vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]),
+        };
         assert!(tri.contains(0.5, 0.5));
         assert!(!tri.contains(1.5, 1.5));
-        let b = Region { name: "b".into(), shape: Shape::Box([1.0, 1.0, 2.0, 3.0]) };
+        let b = Region {
+            name: "b".into(),
+            shape: Shape::Box([1.0, 1.0, 2.0, 3.0]),
+        };
         assert!(b.contains(1.0, 3.0) && !b.contains(0.99, 2.0));
-        let g = GridGeometry { width: 10, height: 10, resolution: 0.5, origin: [0.0, 0.0] };
+        let g = GridGeometry {
+            width: 10,
+            height: 10,
+            resolution: 0.5,
+            origin: [0.0, 0.0],
+        };
         // centres 1.25 and 1.75 in x, 1.25..2.75 in y
         assert_eq!(b.cells(&g).len(), 2 * 4);
     }

@@ -18,7 +18,9 @@ static GLOBAL: OnceLock<Result<Registry, String>> = OnceLock::new();
 
 impl Registry {
     /// Builds a registry from specs, rejecting duplicate names.
-    pub fn from_specs(specs: impl IntoIterator<Item = &'static PluginSpec>) -> Result<Self, String> {
+    pub fn from_specs(
+        specs: impl IntoIterator<Item = &'static PluginSpec>,
+    ) -> Result<Self, String> {
         let mut map: BTreeMap<&'static str, &'static PluginSpec> = BTreeMap::new();
         for s in specs {
             if let Some(prev) = map.insert(s.name, s) {
@@ -42,7 +44,10 @@ impl Registry {
     /// Looks up a plugin; the error lists every registered name.
     pub fn get(&self, name: &str) -> Result<&'static PluginSpec, String> {
         self.map.get(name).copied().ok_or_else(|| {
-            format!("unknown plugin `{name}`; registered plugins: {}", self.names().join(", "))
+            format!(
+                "unknown plugin `{name}`; registered plugins: {}",
+                self.names().join(", ")
+            )
         })
     }
 

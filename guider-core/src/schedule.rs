@@ -11,12 +11,12 @@
 //! Everything is single-threaded and ordered, so the same inputs and config give the same bits
 //! whatever the machine's thread count.
 
+use crate::belief::Output;
 use crate::config::{EventKind, Plan, PlannedStage};
 use crate::error::{RunError, StageError};
 use crate::grid::MapContext;
 use crate::observation::{ObjectSpec, Observations, Streams, TcpSample};
 use crate::plugin::{Handle, Inputs, SetupContext, TickContext};
-use crate::belief::Output;
 
 /// What happened at one tick, handed to the run's observer.
 pub struct TickReport<'a> {
@@ -40,7 +40,10 @@ impl Pipeline {
     /// Wraps a plan.
     pub fn new(plan: Plan) -> Self {
         let n = plan.stages.len();
-        Self { plan, fired: vec![false; n] }
+        Self {
+            plan,
+            fired: vec![false; n],
+        }
     }
 
     /// The plan.
@@ -54,8 +57,16 @@ impl Pipeline {
     }
 
     /// Hands the static context to every stage.
-    pub fn setup(&mut self, map: Option<&MapContext>, objects: Option<&[ObjectSpec]>) -> Result<(), StageError> {
-        let ctx = SetupContext { map, objects, dt_ns: self.plan.dt_ns };
+    pub fn setup(
+        &mut self,
+        map: Option<&MapContext>,
+        objects: Option<&[ObjectSpec]>,
+    ) -> Result<(), StageError> {
+        let ctx = SetupContext {
+            map,
+            objects,
+            dt_ns: self.plan.dt_ns,
+        };
         for s in &mut self.plan.stages {
             s.stage.setup(&ctx).map_err(|mut e| {
                 e.stage = s.name.clone();
@@ -71,11 +82,13 @@ impl Pipeline {
         streams: &Streams,
         mut observe: impl FnMut(&TickReport<'_>, &Pipeline) -> Result<(), E>,
     ) -> Result<u64, E> {
-        let Some((t0, t1)) = streams.span() else {
+        let Some((t0, _)) = streams.span() else {
             return Ok(0);
         };
         let dt = self.plan.dt_ns;
-        let n_ticks = ((t1 - t0) / dt) as u64 + 1;
+        let n_ticks = streams
+            .tick_count(dt)
+            .map_err(|m| E::from(RunError::Input(m)))?;
         let odom = streams.odom();
         let tcp = streams.tcp();
         let mut next_odom = 0usize;
@@ -128,13 +141,24 @@ impl Pipeline {
                 let (done, rest) = self.plan.stages.split_at_mut(i);
                 let me = &mut rest[0];
                 let inputs = inputs_of(done, &me.inputs);
-                let ctx = TickContext { tick: k, t_ns: t, dt_ns: dt, obs: &obs, inputs: &inputs };
+                let ctx = TickContext {
+                    tick: k,
+                    t_ns: t,
+                    dt_ns: dt,
+                    obs: &obs,
+                    inputs: &inputs,
+                };
                 me.stage.fire(&ctx).map_err(|mut e| {
                     e.stage = me.name.clone();
                     E::from(RunError::Stage(e))
                 })?;
             }
-            let report = TickReport { tick: k, t_ns: t, fired: &self.fired, obs: &obs };
+            let report = TickReport {
+                tick: k,
+                t_ns: t,
+                fired: &self.fired,
+                obs: &obs,
+            };
             observe(&report, self)?;
         }
         Ok(n_ticks)
@@ -192,15 +216,33 @@ mod tests {
     #[test]
     fn interpolation_hits_samples_and_midpoints() {
         let tcp = vec![
-            TcpSample { t_ns: 0, p: [0.0, 0.0, 0.0] },
-            TcpSample { t_ns: 4_000_000, p: [1.0, 2.0, 3.0] },
-            TcpSample { t_ns: 8_000_000, p: [1.0, 2.0, 5.0] },
+            TcpSample {
+                t_ns: 0,
+                p: [0.0, 0.0, 0.0],
+            },
+            TcpSample {
+                t_ns: 4_000_000,
+                p: [1.0, 2.0, 3.0],
+            },
+            TcpSample {
+                t_ns: 8_000_000,
+                p: [1.0, 2.0, 5.0],
+            },
         ];
         let mut seg = 0;
         assert_eq!(interpolate(&tcp, &mut seg, 0).unwrap().p, [0.0, 0.0, 0.0]);
-        assert_eq!(interpolate(&tcp, &mut seg, 2_000_000).unwrap().p, [0.5, 1.0, 1.5]);
-        assert_eq!(interpolate(&tcp, &mut seg, 4_000_000).unwrap().p, [1.0, 2.0, 3.0]);
-        assert_eq!(interpolate(&tcp, &mut seg, 8_000_000).unwrap().p, [1.0, 2.0, 5.0]);
+        assert_eq!(
+            interpolate(&tcp, &mut seg, 2_000_000).unwrap().p,
+            [0.5, 1.0, 1.5]
+        );
+        assert_eq!(
+            interpolate(&tcp, &mut seg, 4_000_000).unwrap().p,
+            [1.0, 2.0, 3.0]
+        );
+        assert_eq!(
+            interpolate(&tcp, &mut seg, 8_000_000).unwrap().p,
+            [1.0, 2.0, 5.0]
+        );
         assert!(interpolate(&tcp, &mut seg, 8_000_001).is_none());
     }
 }

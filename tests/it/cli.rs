@@ -4,7 +4,10 @@ use std::path::Path;
 use std::process::Command;
 
 fn guider(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_guider")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_guider"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -35,8 +38,14 @@ fn check_accepts_the_default_and_prints_the_plan() {
     assert!(out.contains("ok (7 stages)"), "{out}");
     let (code, out, _) = guider(&["check", cfg.to_str().unwrap(), "--print-plan"]);
     assert_eq!(code, 0);
-    assert!(out.contains("1. base (nav.base_layer) on `nav_update`"), "{out}");
-    assert!(out.contains("input layers <- base, motion, synergy"), "{out}");
+    assert!(
+        out.contains("1. base (nav.base_layer) on `nav_update`"),
+        "{out}"
+    );
+    assert!(
+        out.contains("input layers <- base, motion, synergy"),
+        "{out}"
+    );
 }
 
 #[test]
@@ -54,7 +63,14 @@ fn check_rejects_with_exit_2_and_one_line() {
 fn plugins_lists_every_plugin_with_parameters() {
     let (code, out, _) = guider(&["plugins"]);
     assert_eq!(code, 0);
-    for w in ["nav.synergy_layer", "r_syn", "η_cap", "manip.eef_evolution", "nav.motion_evidence", "τ_i"] {
+    for w in [
+        "nav.synergy_layer",
+        "r_syn",
+        "η_cap",
+        "manip.eef_evolution",
+        "nav.motion_evidence",
+        "τ_i",
+    ] {
         assert!(out.contains(w), "plugins output lacks {w}");
     }
 }
@@ -68,12 +84,32 @@ fn bad_odometry_files_are_named_with_their_line() {
     let out = dir.join("out");
     let out = out.to_str().unwrap();
     let cases: [(&str, &str, &[&str]); 6] = [
-        ("missing.csv", "t,x,y,vx\n0,0,0,0\n", &["missing.csv:1", "missing column `vy`", "t,x,y,vx,vy"]),
-        ("nan.csv", "t,x,y,vx,vy\n0,0,0,0,0\n0.05,NaN,0,0,0\n", &["nan.csv:3", "column `x`", "finite"]),
-        ("inf.csv", "t,x,y,vx,vy\n0,0,0,inf,0\n", &["inf.csv:2", "column `vx`"]),
-        ("back.csv", "t,x,y,vx,vy\n0.1,0,0,0,0\n0.05,0,0,0,0\n", &["back.csv:3", "time goes backwards"]),
+        (
+            "missing.csv",
+            "t,x,y,vx\n0,0,0,0\n",
+            &["missing.csv:1", "missing column `vy`", "t,x,y,vx,vy"],
+        ),
+        (
+            "nan.csv",
+            "t,x,y,vx,vy\n0,0,0,0,0\n0.05,NaN,0,0,0\n",
+            &["nan.csv:3", "column `x`", "finite"],
+        ),
+        (
+            "inf.csv",
+            "t,x,y,vx,vy\n0,0,0,inf,0\n",
+            &["inf.csv:2", "column `vx`"],
+        ),
+        (
+            "back.csv",
+            "t,x,y,vx,vy\n0.1,0,0,0,0\n0.05,0,0,0,0\n",
+            &["back.csv:3", "time goes backwards"],
+        ),
         ("empty.csv", "", &["empty.csv", "empty file"]),
-        ("text.csv", "t,x,y,vx,vy\n0,zero,0,0,0\n", &["text.csv:2", "expected a number", "zero"]),
+        (
+            "text.csv",
+            "t,x,y,vx,vy\n0,zero,0,0,0\n",
+            &["text.csv:2", "expected a number", "zero"],
+        ),
     ];
     for (name, text, wants) in cases {
         let f = write(dir, name, text);
@@ -104,7 +140,11 @@ fn bad_maps_and_objects_are_named() {
     let (code, _, err) = guider(&["eef", "--objects", &obj, "--tcp", &tcp, "--out", out]);
     assert_eq!(code, 2);
     one_line_error(&err, &["o.json:3", "p0 = 1.5 is outside [0, 1]"]);
-    let obj = write(dir, "o2.json", "[{\"id\": \"a\", \"centroid\": [0, 0], \"p0\": 0.5}]");
+    let obj = write(
+        dir,
+        "o2.json",
+        "[{\"id\": \"a\", \"centroid\": [0, 0], \"p0\": 0.5}]",
+    );
     let (code, _, err) = guider(&["eef", "--objects", &obj, "--tcp", &tcp, "--out", out]);
     assert_eq!(code, 2);
     one_line_error(&err, &["o2.json:1", "centroid"]);
@@ -120,7 +160,15 @@ fn eef_runs_one_row_per_tick_in_input_order() {
     let samples = guider::demo::reach([0.25, 0.0, 0.35], [0.6, 0.0, 0.1], 1.0, 0.2);
     guider::demo::write_tcp(&tcp, &samples).unwrap();
     let out = dir.join("out");
-    let (code, _, err) = guider(&["eef", "--objects", obj.to_str().unwrap(), "--tcp", tcp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, _, err) = guider(&[
+        "eef",
+        "--objects",
+        obj.to_str().unwrap(),
+        "--tcp",
+        tcp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     let csv = std::fs::read_to_string(out.join("probs.csv")).unwrap();
     let mut lines = csv.lines();
@@ -133,7 +181,13 @@ fn eef_runs_one_row_per_tick_in_input_order() {
 fn bundled_examples_are_what_the_demo_writes() {
     let d = crate::tmp();
     guider::commands::demo(d.path()).unwrap();
-    for f in ["warehouse.yaml", "warehouse.png", "odom.csv", "tcp.csv", "objects.json"] {
+    for f in [
+        "warehouse.yaml",
+        "warehouse.png",
+        "odom.csv",
+        "tcp.csv",
+        "objects.json",
+    ] {
         let ours = std::fs::read(crate::root().join("examples/data").join(f)).unwrap();
         let fresh = std::fs::read(d.path().join("inputs").join(f)).unwrap();
         assert!(ours == fresh, "examples/data/{f} is stale: regenerate with `guider demo --out DIR` and copy DIR/inputs");
@@ -142,7 +196,73 @@ fn bundled_examples_are_what_the_demo_writes() {
     let map = crate::root().join("examples/data/warehouse.yaml");
     let odom = crate::root().join("examples/data/odom.csv");
     let out = d.path().join("nav");
-    let (code, stdout, err) = guider(&["nav", "--map", map.to_str().unwrap(), "--odom", odom.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, stdout, err) = guider(&[
+        "nav",
+        "--map",
+        map.to_str().unwrap(),
+        "--odom",
+        odom.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("layer updates"), "{stdout}");
+}
+
+#[test]
+fn absurd_timestamps_are_refused_not_run() {
+    let d = crate::tmp();
+    let dir = d.path();
+    let map = guider::demo::write_map(dir, "m", &guider::demo::warehouse()).unwrap();
+    let out = dir.join("out");
+    let f = write(
+        dir,
+        "huge.csv",
+        "t,x,y,vx,vy\n-9.3e9,0,0,0,0\n9.3e9,1,0,0,0\n",
+    );
+    let (code, _, err) = guider(&[
+        "nav",
+        "--map",
+        map.to_str().unwrap(),
+        "--odom",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    one_line_error(&err, &["huge.csv:2", "out of range"]);
+    // 1e7 s at 4 ms is 2.5e9 ticks: refused up front rather than run for hours.
+    let f = write(dir, "long.csv", "t,x,y,vx,vy\n0,0,0,0,0\n1e7,1,0,0,0\n");
+    let (code, _, err) = guider(&[
+        "nav",
+        "--map",
+        map.to_str().unwrap(),
+        "--odom",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    one_line_error(&err, &["long.csv", "ticks", "time column"]);
+}
+
+#[test]
+fn object_ids_with_commas_are_quoted_in_probs_csv() {
+    let d = crate::tmp();
+    let dir = d.path();
+    let obj = write(dir, "o.json", "[{\"id\": \"a,b\", \"centroid\": [0.5, 0, 0], \"p0\": 0.5}, {\"id\": \"c\", \"centroid\": [0.6, 0, 0], \"p0\": 0.5}]");
+    let tcp = write(dir, "t.csv", "t,x,y,z\n0,0,0,0.3\n0.004,0,0,0.3\n");
+    let out = dir.join("out");
+    let (code, _, err) = guider(&[
+        "eef",
+        "--objects",
+        &obj,
+        "--tcp",
+        &tcp,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(out.join("probs.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "t,\"a,b\",c");
 }

@@ -36,7 +36,18 @@ fn built_in_default_is_configs_guider_toml() {
     assert_eq!(shipped, DEFAULT_CONFIG);
     let plan = load_plan(None).unwrap();
     let order: Vec<&str> = plan.stages.iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(order, ["base", "motion_evidence", "motion", "synergy", "map", "tcp_kinematics", "eef"]);
+    assert_eq!(
+        order,
+        [
+            "base",
+            "motion_evidence",
+            "motion",
+            "synergy",
+            "map",
+            "tcp_kinematics",
+            "eef"
+        ]
+    );
     assert_eq!(plan.dt_ns, 4_000_000);
 }
 
@@ -46,7 +57,12 @@ fn valid_cases_load() {
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
-        if p.file_name().unwrap().to_str().unwrap().starts_with("valid-") {
+        if p.file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .starts_with("valid-")
+        {
             load_plan(Some(&p)).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             n += 1;
         }
@@ -60,18 +76,36 @@ fn invalid_cases_name_their_key() {
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
-        if !p.file_name().unwrap().to_str().unwrap().starts_with("invalid-") {
+        if !p
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .starts_with("invalid-")
+        {
             continue;
         }
         let text = std::fs::read_to_string(&p).unwrap();
-        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: no # expect line", p.display()));
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: no # expect line", p.display()));
         let msg = match load_plan(Some(&p)) {
             Ok(_) => panic!("{}: loaded but should fail", p.display()),
             Err(e) => e.to_string(),
         };
-        assert!(!msg.contains('\n'), "{}: multi-line message {msg}", p.display());
+        assert!(
+            !msg.contains('\n'),
+            "{}: multi-line message {msg}",
+            p.display()
+        );
         for want in expect.split('|') {
-            assert!(msg.contains(want), "{}: message `{msg}` lacks `{want}`", p.display());
+            assert!(
+                msg.contains(want),
+                "{}: message `{msg}` lacks `{want}`",
+                p.display()
+            );
         }
         n += 1;
     }
@@ -80,17 +114,29 @@ fn invalid_cases_name_their_key() {
 
 #[test]
 fn extends_overrides_one_key_and_keeps_the_rest() {
-    let plan = load_plan(Some(&crate::root().join("tests/cases/valid-override-one-key.toml"))).unwrap();
+    let plan = load_plan(Some(
+        &crate::root().join("tests/cases/valid-override-one-key.toml"),
+    ))
+    .unwrap();
     let syn = &plan.stages[plan.stage_index("synergy").unwrap()];
-    assert_eq!(syn.params.get("r_syn").and_then(|v| v.as_float()), Some(0.25));
-    assert_eq!(syn.params.get("eta_cap").and_then(|v| v.as_float()), Some(0.90));
+    assert_eq!(
+        syn.params.get("r_syn").and_then(|v| v.as_float()),
+        Some(0.25)
+    );
+    assert_eq!(
+        syn.params.get("eta_cap").and_then(|v| v.as_float()),
+        Some(0.90)
+    );
     let described = plan.describe();
     assert!(described.contains("r_syn = 0.25"), "{described}");
 }
 
 #[test]
 fn disabling_a_stage_removes_it() {
-    let plan = load_plan(Some(&crate::root().join("configs/ablations/no-synergy.toml"))).unwrap();
+    let plan = load_plan(Some(
+        &crate::root().join("configs/ablations/no-synergy.toml"),
+    ))
+    .unwrap();
     assert!(plan.stage_index("synergy").is_none());
     assert_eq!(plan.stages.len(), 6);
 }

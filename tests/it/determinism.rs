@@ -9,10 +9,25 @@ fn two_nav_runs_give_identical_bytes() {
     let dir = d.path();
     let map = write_map(dir, "w", &warehouse()).unwrap();
     let odom = dir.join("odom.csv");
-    write_odom(&odom, &drive(&[[0.0, 0.0], approach_point([0.0, 0.0], &LANDMARKS[3])], 0.6, 2.0, 20.0)).unwrap();
+    write_odom(
+        &odom,
+        &drive(
+            &[[0.0, 0.0], approach_point([0.0, 0.0], &LANDMARKS[3])],
+            0.6,
+            2.0,
+            20.0,
+        ),
+    )
+    .unwrap();
     nav(&map, &odom, None, &dir.join("a")).unwrap();
     nav(&map, &odom, None, &dir.join("b")).unwrap();
-    for f in ["belief.npy", "peaks.csv", "layers/motion.npy", "layers/synergy.npy", "belief.png"] {
+    for f in [
+        "belief.npy",
+        "peaks.csv",
+        "layers/motion.npy",
+        "layers/synergy.npy",
+        "belief.png",
+    ] {
         let a = std::fs::read(dir.join("a").join(f)).unwrap();
         let b = std::fs::read(dir.join("b").join(f)).unwrap();
         assert!(a == b, "{f} differs between runs");
@@ -29,5 +44,8 @@ fn two_eef_runs_give_identical_bytes() {
     write_tcp(&tcp, &reach([0.2, 0.1, 0.3], [0.6, 0.15, 0.1], 1.5, 0.3)).unwrap();
     eef(&obj, &tcp, None, &dir.join("a")).unwrap();
     eef(&obj, &tcp, None, &dir.join("b")).unwrap();
-    assert_eq!(std::fs::read(dir.join("a/probs.csv")).unwrap(), std::fs::read(dir.join("b/probs.csv")).unwrap());
+    assert_eq!(
+        std::fs::read(dir.join("a/probs.csv")).unwrap(),
+        std::fs::read(dir.join("b/probs.csv")).unwrap()
+    );
 }

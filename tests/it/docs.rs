@@ -73,7 +73,10 @@ fn config_reference_documents_every_plugin_port_key_and_default() {
     let mut missing: Vec<String> = Vec::new();
 
     // The plugin sections: the headings one level below the "Plugins" heading, each `name`.
-    let Some(plugins) = all.iter().find(|h| h.level == 2 && h.text.contains("Plugins")) else {
+    let Some(plugins) = all
+        .iter()
+        .find(|h| h.level == 2 && h.text.contains("Plugins"))
+    else {
         panic!("{}: no `## … Plugins` heading", path.display());
     };
     let end = all
@@ -108,7 +111,10 @@ fn config_reference_documents_every_plugin_port_key_and_default() {
         let text = sec.join("\n");
         for port in spec.inputs {
             if !text.contains(&format!("`{}`", port.name)) {
-                missing.push(format!("plugin {title}: input port `{}` not named", port.name));
+                missing.push(format!(
+                    "plugin {title}: input port `{}` not named",
+                    port.name
+                ));
             }
         }
         let rows: Vec<Vec<String>> = sec

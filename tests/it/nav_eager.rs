@@ -22,7 +22,13 @@ struct Eager {
 }
 
 impl Eager {
-    fn new(map: &MapContext, lazy_base: &BaseLayer, bcfg: &BaseLayerConfig, mcfg: MotionLayerConfig, scfg: SynergyLayerConfig) -> Self {
+    fn new(
+        map: &MapContext,
+        lazy_base: &BaseLayer,
+        bcfg: &BaseLayerConfig,
+        mcfg: MotionLayerConfig,
+        scfg: SynergyLayerConfig,
+    ) -> Self {
         let g = *map.geometry();
         let base: Vec<f32> = (0..g.len()).map(|c| lazy_base.initial(c)).collect();
         let base_gamma = (0..g.len())
@@ -36,7 +42,16 @@ impl Eager {
                 }
             })
             .collect();
-        Self { g, classes: map.classes.clone(), base, base_gamma, motion: vec![0.0; g.len()], syn: vec![0.0; g.len()], mcfg, scfg }
+        Self {
+            g,
+            classes: map.classes.clone(),
+            base,
+            base_gamma,
+            motion: vec![0.0; g.len()],
+            syn: vec![0.0; g.len()],
+            mcfg,
+            scfg,
+        }
     }
 
     fn occupied(&self, c: usize) -> bool {
@@ -66,7 +81,9 @@ impl Eager {
                     (CellClass::Wall | CellClass::Object, _) => false,
                     _ => true,
                 };
-                self.motion[c] >= s.beta as f32 && self.base[c] >= s.base_threshold as f32 && seed_ok
+                self.motion[c] >= s.beta as f32
+                    && self.base[c] >= s.base_threshold as f32
+                    && seed_ok
             })
             .collect();
         for v in self.syn.iter_mut() {
@@ -88,7 +105,9 @@ impl Eager {
                         if (dr, dc) == (0, 0) || nr < 0 || nc < 0 || nr >= h || nc >= w {
                             continue;
                         }
-                        if (((nr - sr).pow(2) + (nc - sc).pow(2)) as f64) > r2 || !seen.insert((nr, nc)) {
+                        if (((nr - sr).pow(2) + (nc - sc).pow(2)) as f64) > r2
+                            || !seen.insert((nr, nc))
+                        {
                             continue;
                         }
                         if self.occupied((nr * w + nc) as usize) && !s.flood_through_occupied {
@@ -100,10 +119,18 @@ impl Eager {
             }
         }
         for c in 0..self.g.len() {
-            let times = if s.visit == Visit::PerUpdate { hit[c].min(1) } else { hit[c] };
+            let times = if s.visit == Visit::PerUpdate {
+                hit[c].min(1)
+            } else {
+                hit[c]
+            };
             for _ in 0..times {
                 let b = self.syn[c];
-                self.syn[c] = if (b as f64) < s.eta_lb { s.eta0 as f32 } else { (b + s.eta_inc as f32).min(s.eta_cap as f32) };
+                self.syn[c] = if (b as f64) < s.eta_lb {
+                    s.eta0 as f32
+                } else {
+                    (b + s.eta_inc as f32).min(s.eta_cap as f32)
+                };
             }
         }
     }
@@ -113,12 +140,25 @@ impl Eager {
     }
 
     fn peak_value(&self) -> f32 {
-        (0..self.g.len()).filter(|&c| !self.occupied(c)).map(|c| self.combined(c)).fold(f32::NEG_INFINITY, f32::max)
+        (0..self.g.len())
+            .filter(|&c| !self.occupied(c))
+            .map(|c| self.combined(c))
+            .fold(f32::NEG_INFINITY, f32::max)
     }
 }
 
-fn random_map(w: usize, h: usize, blobs: &[(usize, usize, usize, usize)], unknown: &[(usize, usize)]) -> MapContext {
-    let g = GridGeometry { width: w, height: h, resolution: 0.05, origin: [0.0, 0.0] };
+fn random_map(
+    w: usize,
+    h: usize,
+    blobs: &[(usize, usize, usize, usize)],
+    unknown: &[(usize, usize)],
+) -> MapContext {
+    let g = GridGeometry {
+        width: w,
+        height: h,
+        resolution: 0.05,
+        origin: [0.0, 0.0],
+    };
     let mut occ = vec![0i8; g.len()];
     for &(r, c, bh, bw) in blobs {
         for rr in r..(r + bh).min(h) {
@@ -145,7 +185,7 @@ proptest! {
         seed_mode in 0usize..3,
         through in any::<bool>(),
         per_seed in any::<bool>(),
-        gammas in (0.1f64..1.0, 0.1f64..1.0, 0.1f64..1.0),
+        gammas in (0.1f64..1.0, 0.1f64..1.0),
     ) {
         let map = random_map(60, 60, &blobs, &unknown);
         let bcfg = BaseLayerConfig { r_infl: 0.3, ..Default::default() };
@@ -164,7 +204,6 @@ proptest! {
         let mut syn = SynergyLayer::new(&scfg, &map);
         let mut eager = Eager::new(&map, &base, &bcfg, mcfg.clone(), scfg.clone());
         let mut ev = MotionEvidence::new(ecfg, *map.geometry());
-        let _ = gammas.2;
         for (x, y, vx, vy) in drive {
             let field = ev.evaluate(x, y, vx, vy).clone();
             base.update();

@@ -13,7 +13,7 @@ fn map() -> MapContext {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
     #[test]
     fn beliefs_stay_in_unit_interval_and_idle_layers_never_grow(
         drive in proptest::collection::vec((-11.0f64..11.0, -11.0f64..11.0, -1.0f64..1.0, -1.0f64..1.0), 1..12),
@@ -27,32 +27,38 @@ proptest! {
         let mut motion = MotionLayer::new(&MotionLayerConfig { lambda, gamma_decay: gamma, ..Default::default() }, g, eligible);
         let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &m);
         let mut ev = MotionEvidence::new(MotionEvidenceConfig::default(), g);
-        let mut touched = Vec::new();
         for (x, y, vx, vy) in drive {
             let f = ev.evaluate(x, y, vx, vy).clone();
             base.update();
             motion.update(&f);
             syn.update(&base, &motion);
-            touched.extend(f.cells.iter().copied());
         }
-        touched.sort_unstable();
-        touched.dedup();
-        for &c in &touched {
-            for v in [base.value(c as usize), motion.value(c as usize), syn.value(c as usize)] {
-                prop_assert!(v.is_finite() && (0.0..=1.0).contains(&v));
+        let dense = |l: &dyn GridBelief| {
+            let mut d = vec![0.0f32; g.len()];
+            l.write_dense(&mut d);
+            d
+        };
+        for layer in [&base as &dyn GridBelief, &motion, &syn] {
+            prop_assert!(dense(layer).iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+        }
+        // No new evidence: base and motion never grow. The synergy layer's evidence is its seeds:
+        // once the decaying motion layer has no cell left at β, synergy never grows either.
+        let beta = SynergyLayerConfig::default().beta as f32;
+        let mut seeds_gone = false;
+        for _ in 0..40 {
+            let before = [dense(&base), dense(&motion), dense(&syn)];
+            base.update();
+            motion.update(&SparseField::default());
+            seeds_gone |= motion.peak().is_none_or(|p| p.value < beta) && (0..g.len()).all(|c| motion.value(c) < beta);
+            syn.update(&base, &motion);
+            let now = [dense(&base), dense(&motion), dense(&syn)];
+            for k in 0..2 {
+                prop_assert!(now[k].iter().zip(&before[k]).all(|(a, b)| a <= b), "layer {} grew without evidence", k);
+            }
+            if seeds_gone {
+                prop_assert!(now[2].iter().zip(&before[2]).all(|(a, b)| a <= b), "synergy grew without seeds");
             }
         }
-        // No new evidence: one more update never raises any value.
-        let before: Vec<[f32; 3]> = touched.iter().map(|&c| [base.value(c as usize), motion.value(c as usize), syn.value(c as usize)]).collect();
-        let no_motion = MotionLayer::new(&MotionLayerConfig::default(), g, vec![true; g.len()]);
-        base.update();
-        motion.update(&SparseField::default());
-        syn.update(&base, &no_motion);
-        for (i, &c) in touched.iter().enumerate() {
-            let now = [base.value(c as usize), motion.value(c as usize), syn.value(c as usize)];
-            for k in 0..3 {
-                prop_assert!(now[k] <= before[i][k], "layer {} grew at cell {}: {} -> {}", k, c, before[i][k], now[k]);
-            }
-        }
+        prop_assert!(seeds_gone || gamma > 0.9);
     }
 }

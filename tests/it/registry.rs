@@ -8,7 +8,8 @@ fn registry_holds_the_expected_plugins_in_name_order() {
     guider::link_plugins();
     let reg = Registry::global().unwrap();
     let names = reg.names();
-    for want in [
+    // Every plugin this workspace ships, and nothing else.
+    let expected = [
         "manip.eef_evolution",
         "manip.tcp_kinematics",
         "nav.base_layer",
@@ -16,22 +17,31 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "nav.motion_layer",
         "nav.synergy_layer",
         "nav.synergy_map",
-    ] {
-        assert!(names.contains(&want), "{want} missing from {names:?}");
-    }
-    let mut sorted = names.clone();
-    sorted.sort();
-    assert_eq!(names, sorted);
+    ];
+    assert_eq!(names, expected);
 }
 
 #[test]
 fn every_plugin_builds_from_its_registered_defaults_and_from_nothing() {
     guider::link_plugins();
     for spec in Registry::global().unwrap().iter() {
-        let text: String = spec.params.iter().map(|p| format!("{} = {}\n", p.key, p.default)).collect();
-        let table: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: defaults do not parse: {e}", spec.name));
-        assert!((spec.build)(&table).is_ok(), "{}: registered defaults rejected", spec.name);
-        assert!((spec.build)(&toml::Table::new()).is_ok(), "{}: empty table rejected", spec.name);
+        let text: String = spec
+            .params
+            .iter()
+            .map(|p| format!("{} = {}\n", p.key, p.default))
+            .collect();
+        let table: toml::Table = toml::from_str(&text)
+            .unwrap_or_else(|e| panic!("{}: defaults do not parse: {e}", spec.name));
+        assert!(
+            (spec.build)(&table).is_ok(),
+            "{}: registered defaults rejected",
+            spec.name
+        );
+        assert!(
+            (spec.build)(&toml::Table::new()).is_ok(),
+            "{}: empty table rejected",
+            spec.name
+        );
         let bad: toml::Table = toml::from_str("no_such_key = 1").unwrap();
         let e = (spec.build)(&bad).err().expect("unknown key accepted");
         assert_eq!(e.key, "no_such_key", "{}", spec.name);
@@ -44,5 +54,8 @@ fn duplicate_names_are_an_error_naming_both() {
     let reg = Registry::global().unwrap();
     let spec = reg.get("nav.base_layer").unwrap();
     let e = Registry::from_specs([spec, spec]).err().unwrap();
-    assert!(e.contains("registered twice") && e.contains("base_layer"), "{e}");
+    assert!(
+        e.contains("registered twice") && e.contains("base_layer"),
+        "{e}"
+    );
 }

@@ -40,7 +40,11 @@ fn period_event_fires_every_n_ticks() {
     let obj = dir.join("o.json");
     guider::demo::write_objects(&obj, &guider::demo::table_objects()).unwrap();
     let tcp = dir.join("t.csv");
-    guider::demo::write_tcp(&tcp, &guider::demo::reach([0.2, 0.0, 0.3], [0.6, 0.0, 0.1], 1.0, 0.0)).unwrap();
+    guider::demo::write_tcp(
+        &tcp,
+        &guider::demo::reach([0.2, 0.0, 0.3], [0.6, 0.0, 0.1], 1.0, 0.0),
+    )
+    .unwrap();
     let s = eef(&obj, &tcp, Some(&cfg), &dir.join("out")).unwrap();
     let times: Vec<f64> = s.rows.iter().map(|r| r.0).collect();
     // 1.0 s of TCP at Δt = 4 ms is ticks 0..=250; every 25th tick fires: t = 0, 0.1, ..., 1.0.
@@ -48,4 +52,17 @@ fn period_event_fires_every_n_ticks() {
     for (i, t) in times.iter().enumerate() {
         assert!((t - i as f64 * 0.1).abs() < 1e-12, "{t}");
     }
+}
+
+#[test]
+fn a_last_sample_between_two_ticks_is_consumed() {
+    let d = crate::tmp();
+    let dir = d.path();
+    let map = guider::demo::write_map(dir, "w", &guider::demo::warehouse()).unwrap();
+    let odom = dir.join("odom.csv");
+    // 0.102 s is between ticks 25 (0.100 s) and 26 (0.104 s): the run must reach tick 26.
+    std::fs::write(&odom, "t,x,y,vx,vy\n0,0,0,0.5,0\n0.102,0.5,0,0.5,0\n").unwrap();
+    let s = nav(&map, &odom, None, &dir.join("out")).unwrap();
+    assert_eq!(s.ticks, 27);
+    assert_eq!(s.peaks.iter().map(|p| p.0).collect::<Vec<_>>(), vec![0.104]);
 }
