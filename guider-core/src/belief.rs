@@ -64,7 +64,8 @@ pub trait GridBelief {
     /// The belief at one cell.
     fn value(&self, cell: usize) -> f32;
     /// The maximum over the cells that are not occupied in the map, ties to the lowest row, then
-    /// the lowest column. `None` when there is no such cell.
+    /// the lowest column. `None` when there is no such cell. Lazy layers decide ties on their
+    /// exact stored values (cells that only become equal by rounding to `f32` keep their order).
     fn peak(&self) -> Option<Peak>;
     /// Appends to `out` every cell whose value may be `>= threshold`, each once, in increasing
     /// index order. Every cell with value `>= threshold` is included; callers re-check values.

@@ -223,3 +223,33 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+    #[test]
+    fn two_runs_give_identical_bits(
+        blobs in proptest::collection::vec((0usize..60, 0usize..60, 1usize..14, 1usize..14), 1..8),
+        drive in proptest::collection::vec((0.0f64..3.0, 0.0f64..3.0, -0.3f64..0.3, -0.3f64..0.3), 1..25),
+    ) {
+        let map = random_map(60, 60, &blobs, &[]);
+        let run = || {
+            let mut base = BaseLayer::new(&BaseLayerConfig::default(), &map);
+            let eligible: Vec<bool> = (0..map.geometry().len()).map(|c| !map.occupied(c)).collect();
+            let mut motion = MotionLayer::new(&MotionLayerConfig::default(), *map.geometry(), eligible);
+            let mut syn = SynergyLayer::new(&SynergyLayerConfig::default(), &map);
+            let mut ev = MotionEvidence::new(MotionEvidenceConfig::default(), *map.geometry());
+            let mut bits = Vec::new();
+            for &(x, y, vx, vy) in &drive {
+                let f = ev.evaluate(x, y, vx, vy).clone();
+                base.update();
+                motion.update(&f);
+                syn.update(&base, &motion);
+                for c in 0..map.geometry().len() {
+                    bits.push([base.value(c).to_bits(), motion.value(c).to_bits(), syn.value(c).to_bits()]);
+                }
+            }
+            bits
+        };
+        prop_assert!(run() == run());
+    }
+}
