@@ -4,7 +4,21 @@
 //! belief layer. One plugin per file, named after what it computes; each registers itself with
 //! `inventory::submit!` at the bottom of its file.
 
+pub mod adv_feasibility;
+pub mod bbox_feasibility;
+pub mod cluster_dbscan;
+pub mod cluster_hdbscan;
+pub mod min_area_rect;
+pub mod morph_feasibility;
 pub mod motion_evidence;
+pub mod normals;
+pub mod object_pooling;
+pub mod pixel_cascade;
+pub mod plane_ransac;
+pub mod prompted_segmentation;
+pub mod saliency_fusion;
+pub mod saliency_spectral;
+pub mod scan_fusion;
 pub mod tcp_kinematics;
 
 /// Referenced by the binary and the tests so the linker keeps this crate's registrations.

@@ -22,6 +22,7 @@ pub mod plugin;
 pub mod region;
 pub mod registry;
 pub mod schedule;
+pub mod vision;
 
 pub use belief::{GridBelief, Kinematics, ObjectBelief, Output, Peak, PortKind, SparseField};
 pub use config::{load_config, load_config_str, Plan};

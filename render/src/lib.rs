@@ -1,0 +1,1 @@
+//! placeholder: the renderer is being written
