@@ -8,6 +8,7 @@ pub mod adv_feasibility;
 pub mod bbox_feasibility;
 pub mod cluster_dbscan;
 pub mod cluster_hdbscan;
+pub mod hdbscan_boruvka;
 pub mod min_area_rect;
 pub mod morph_feasibility;
 pub mod motion_evidence;
@@ -20,6 +21,8 @@ pub mod saliency_fusion;
 pub mod saliency_spectral;
 pub mod scan_fusion;
 pub mod tcp_kinematics;
+pub mod tool;
+pub mod voxel_grid;
 
 /// Referenced by the binary and the tests so the linker keeps this crate's registrations.
 pub fn link() {}

@@ -13,6 +13,18 @@ pub enum PortKind {
     Objects,
     /// End-effector kinematics ([`Kinematics`]).
     Kinematics,
+    /// A point cloud ([`crate::perception::PointCloud`]).
+    Cloud,
+    /// A saliency map and mask ([`crate::perception::SaliencyMap`]).
+    Saliency,
+    /// Prompted instance masks ([`crate::perception::Instances`]).
+    Instances,
+    /// A per-pixel field ([`crate::perception::PixelField`]).
+    Pixels,
+    /// A feasibility check's verdicts and masks ([`crate::perception::Feasibility`]).
+    Feasibility,
+    /// The perceived objects ([`crate::perception::Detections`]).
+    Detections,
 }
 
 impl PortKind {
@@ -23,6 +35,12 @@ impl PortKind {
             PortKind::Field => "evidence field",
             PortKind::Objects => "object belief",
             PortKind::Kinematics => "kinematics",
+            PortKind::Cloud => "point cloud",
+            PortKind::Saliency => "saliency map",
+            PortKind::Instances => "instance masks",
+            PortKind::Pixels => "pixel field",
+            PortKind::Feasibility => "feasibility verdict",
+            PortKind::Detections => "object list",
         }
     }
 }
@@ -164,6 +182,18 @@ pub enum Output<'a> {
     Objects(&'a ObjectBelief),
     /// Kinematics.
     Kinematics(&'a Kinematics),
+    /// A point cloud.
+    Cloud(&'a crate::perception::PointCloud),
+    /// A saliency map.
+    Saliency(&'a crate::perception::SaliencyMap),
+    /// Instance masks.
+    Instances(&'a crate::perception::Instances),
+    /// A pixel field.
+    Pixels(&'a crate::perception::PixelField),
+    /// A feasibility result.
+    Feasibility(&'a crate::perception::Feasibility),
+    /// The object list.
+    Detections(&'a crate::perception::Detections),
     /// A grid belief that is a view over the stage's inputs (for example the point-wise maximum
     /// of other layers): the scheduler asks [`crate::BeliefLayer::view`] for it.
     Deferred,
@@ -177,6 +207,12 @@ impl Output<'_> {
             Output::Field(_) => PortKind::Field,
             Output::Objects(_) => PortKind::Objects,
             Output::Kinematics(_) => PortKind::Kinematics,
+            Output::Cloud(_) => PortKind::Cloud,
+            Output::Saliency(_) => PortKind::Saliency,
+            Output::Instances(_) => PortKind::Instances,
+            Output::Pixels(_) => PortKind::Pixels,
+            Output::Feasibility(_) => PortKind::Feasibility,
+            Output::Detections(_) => PortKind::Detections,
             Output::Deferred => PortKind::Grid,
         }
     }

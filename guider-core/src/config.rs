@@ -50,6 +50,8 @@ pub enum EventKind {
     Odom,
     /// Every tick inside the TCP stream.
     Tcp,
+    /// Every tick at which an RGB-D snapshot arrived.
+    Snapshot,
     /// Every `ticks` base ticks (tick 0 included).
     Period {
         /// Period in ticks.
@@ -175,6 +177,7 @@ impl Plan {
                 EventKind::Tick => "every tick".to_string(),
                 EventKind::Odom => "each tick with a new odometry sample".to_string(),
                 EventKind::Tcp => "each tick inside the TCP stream".to_string(),
+                EventKind::Snapshot => "each tick with a new RGB-D snapshot".to_string(),
                 EventKind::Period { ticks } => format!("every {ticks} ticks"),
                 EventKind::Moved { distance } => format!("base moved >= {distance} m"),
             };
@@ -511,6 +514,10 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             name: "tcp".into(),
             kind: EventKind::Tcp,
         },
+        EventDef {
+            name: "snapshot".into(),
+            kind: EventKind::Snapshot,
+        },
     ];
     let ev_table = match top.remove("events") {
         None => toml::Table::new(),
@@ -527,7 +534,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         if events.iter().any(|e| e.name == name) {
             return Err(cx.err(
                 key,
-                "is a built-in event name (tick, odom, tcp); choose another",
+                "is a built-in event name (tick, odom, tcp, snapshot); choose another",
             ));
         }
         let toml::Value::Table(t) = v else {
@@ -546,6 +553,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             "tick" => EventKind::Tick,
             "odom" => EventKind::Odom,
             "tcp" => EventKind::Tcp,
+            "snapshot" => EventKind::Snapshot,
             "moved" => {
                 let d = need("distance", e.distance)?;
                 Range::NON_NEGATIVE
@@ -568,7 +576,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             other => {
                 return Err(cx.err(
                     format!("{key}.on"),
-                    format!("unknown event source `{other}`; expected one of tick, odom, tcp, period, moved"),
+                    format!("unknown event source `{other}`; expected one of tick, odom, tcp, snapshot, period, moved"),
                 ))
             }
         };
@@ -730,6 +738,16 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                         }
                     ),
                 ));
+            }
+        }
+        // Parameters whose unit is `path` resolve against the folder of the file that set them.
+        for p in spec.params.iter().filter(|p| p.unit == "path") {
+            if let Some(toml::Value::String(s)) = t.get_mut(p.key) {
+                let rel = Path::new(s.as_str());
+                if rel.is_relative() {
+                    let origin = cx.at(&format!("{key}.{}", p.key)).file;
+                    *s = origin.parent().unwrap_or(Path::new("")).join(rel).to_string_lossy().into_owned();
+                }
             }
         }
         let stage = (spec.build)(&t).map_err(|e| cx.param(&key, e))?;

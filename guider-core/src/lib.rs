@@ -18,6 +18,7 @@ pub mod error;
 pub mod grid;
 pub mod observation;
 pub mod params;
+pub mod perception;
 pub mod plugin;
 pub mod region;
 pub mod registry;

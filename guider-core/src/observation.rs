@@ -1,5 +1,7 @@
 //! Observations: timestamped input streams and the static scene context.
 
+use crate::perception::SnapshotRef;
+
 /// The longest run accepted, in ticks (at Δt = 4 ms, about 46 days).
 pub const MAX_TICKS: u64 = 1_000_000_000;
 
@@ -43,6 +45,7 @@ pub struct ObjectSpec {
 pub struct Streams {
     odom: Vec<OdomSample>,
     tcp: Vec<TcpSample>,
+    snapshots: Vec<SnapshotRef>,
 }
 
 impl Streams {
@@ -54,7 +57,19 @@ impl Streams {
         if let Some(i) = tcp.windows(2).position(|w| w[1].t_ns < w[0].t_ns) {
             return Err(format!("TCP sample {} goes back in time", i + 1));
         }
-        Ok(Self { odom, tcp })
+        Ok(Self { odom, tcp, snapshots: Vec::new() })
+    }
+    /// Adds RGB-D snapshots, which must be in non-decreasing time order.
+    pub fn with_snapshots(mut self, snapshots: Vec<SnapshotRef>) -> Result<Self, String> {
+        if let Some(i) = snapshots.windows(2).position(|w| w[1].t_ns < w[0].t_ns) {
+            return Err(format!("snapshot {} goes back in time", i + 1));
+        }
+        self.snapshots = snapshots;
+        Ok(self)
+    }
+    /// Snapshots.
+    pub fn snapshots(&self) -> &[SnapshotRef] {
+        &self.snapshots
     }
     /// Odometry samples.
     pub fn odom(&self) -> &[OdomSample] {
@@ -90,10 +105,12 @@ impl Streams {
         let firsts = [
             self.odom.first().map(|s| s.t_ns),
             self.tcp.first().map(|s| s.t_ns),
+            self.snapshots.first().map(|s| s.t_ns),
         ];
         let lasts = [
             self.odom.last().map(|s| s.t_ns),
             self.tcp.last().map(|s| s.t_ns),
+            self.snapshots.last().map(|s| s.t_ns),
         ];
         let t0 = firsts.iter().flatten().min().copied()?;
         let t1 = lasts.iter().flatten().max().copied()?;
@@ -102,7 +119,7 @@ impl Streams {
 }
 
 /// What the stages see at one tick.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Observations {
     /// The latest odometry sample at or before this tick.
     pub odom: Option<OdomSample>,
@@ -110,4 +127,8 @@ pub struct Observations {
     pub odom_new: bool,
     /// The TCP position linearly interpolated to this tick (`None` outside the TCP stream).
     pub tcp: Option<TcpSample>,
+    /// The latest RGB-D snapshot at or before this tick.
+    pub snapshot: Option<SnapshotRef>,
+    /// Whether a snapshot arrived since the previous tick.
+    pub snapshot_new: bool,
 }

@@ -13,7 +13,8 @@ pub struct ParamSpec {
     pub key: &'static str,
     /// Paper symbol (e.g. `γ_decay`), or `-` when the paper names none.
     pub symbol: &'static str,
-    /// Unit (`m`, `s`, `1` for dimensionless).
+    /// Unit (`m`, `s`, `1` for dimensionless; `path` for a file path, which the loader resolves
+    /// against the folder of the config file that set it).
     pub unit: &'static str,
     /// Default, as a TOML literal.
     pub default: &'static str,

@@ -133,6 +133,44 @@ impl<'a> Inputs<'a> {
             o => Err(Self::wrong(name, PortKind::Objects, o.kind())),
         }
     }
+    /// A point-cloud input.
+    pub fn cloud(&self, name: &str) -> Result<&crate::perception::PointCloud, StageError> {
+        match self.one(name)? {
+            Output::Cloud(c) => Ok(c),
+            o => Err(Self::wrong(name, PortKind::Cloud, o.kind())),
+        }
+    }
+    /// A saliency input.
+    pub fn saliency(&self, name: &str) -> Result<&crate::perception::SaliencyMap, StageError> {
+        match self.one(name)? {
+            Output::Saliency(c) => Ok(c),
+            o => Err(Self::wrong(name, PortKind::Saliency, o.kind())),
+        }
+    }
+    /// An instance-masks input.
+    pub fn instances(&self, name: &str) -> Result<&crate::perception::Instances, StageError> {
+        match self.one(name)? {
+            Output::Instances(c) => Ok(c),
+            o => Err(Self::wrong(name, PortKind::Instances, o.kind())),
+        }
+    }
+    /// A pixel-field input.
+    pub fn pixels(&self, name: &str) -> Result<&crate::perception::PixelField, StageError> {
+        match self.one(name)? {
+            Output::Pixels(c) => Ok(c),
+            o => Err(Self::wrong(name, PortKind::Pixels, o.kind())),
+        }
+    }
+    /// Every feasibility result wired into a many-port, in wiring order.
+    pub fn feasibility(&self, name: &str) -> Result<Vec<&crate::perception::Feasibility>, StageError> {
+        self.port(name)?
+            .iter()
+            .map(|h| match h.output() {
+                Output::Feasibility(f) => Ok(f),
+                o => Err(Self::wrong(name, PortKind::Feasibility, o.kind())),
+            })
+            .collect()
+    }
     /// A kinematics input.
     pub fn kinematics(&self, name: &str) -> Result<&Kinematics, StageError> {
         match self.one(name)? {

@@ -91,6 +91,8 @@ impl Pipeline {
             .map_err(|m| E::from(RunError::Input(m)))?;
         let odom = streams.odom();
         let tcp = streams.tcp();
+        let snaps = streams.snapshots();
+        let mut next_snap = 0usize;
         let mut next_odom = 0usize;
         let mut tcp_seg = 0usize;
         let mut obs = Observations::default();
@@ -120,6 +122,12 @@ impl Pipeline {
                     }
                 }
             }
+            obs.snapshot_new = false;
+            while next_snap < snaps.len() && snaps[next_snap].t_ns <= t {
+                obs.snapshot = Some(snaps[next_snap].clone());
+                obs.snapshot_new = true;
+                next_snap += 1;
+            }
             // 2. TCP, linearly interpolated to t
             obs.tcp = interpolate(tcp, &mut tcp_seg, t);
             for (e, ev) in self.plan.events.iter().enumerate() {
@@ -127,6 +135,7 @@ impl Pipeline {
                     EventKind::Tick => true,
                     EventKind::Odom => obs.odom_new,
                     EventKind::Tcp => obs.tcp.is_some(),
+                    EventKind::Snapshot => obs.snapshot_new,
                     EventKind::Period { ticks } => k % ticks == 0,
                     EventKind::Moved { .. } => false,
                 };
