@@ -6,8 +6,10 @@
 
 pub mod adv_feasibility;
 pub mod bbox_feasibility;
+pub mod candidates;
 pub mod cluster_dbscan;
 pub mod cluster_hdbscan;
+pub mod depth_cloud;
 pub mod hdbscan_boruvka;
 pub mod min_area_rect;
 pub mod morph_feasibility;

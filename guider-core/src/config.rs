@@ -113,6 +113,8 @@ pub struct Plan {
     pub area: Option<usize>,
     /// Stage index whose object belief is the object intent.
     pub objects: Option<usize>,
+    /// Stage index whose object list is perception's answer (`guider perceive`).
+    pub detections: Option<usize>,
     /// Regions of interest for the area readout, in config order.
     pub regions: Vec<Region>,
 }
@@ -161,6 +163,7 @@ impl Plan {
             |r: Option<usize>| r.and_then(|i| (new_index[i] != usize::MAX).then(|| new_index[i]));
         self.area = remap(self.area);
         self.objects = remap(self.objects);
+        self.detections = remap(self.detections);
     }
 
     /// A human-readable account of the resolved pipeline and its execution order.
@@ -207,9 +210,10 @@ impl Plan {
         }
         let name = |i: Option<usize>| i.map_or("-".to_string(), |i| self.stages[i].name.clone());
         s += &format!(
-            "readout: area = {}, objects = {}\n",
+            "readout: area = {}, objects = {}, detections = {}\n",
             name(self.area),
-            name(self.objects)
+            name(self.objects),
+            name(self.detections)
         );
         s
     }
@@ -414,6 +418,7 @@ struct EventCfg {
 struct ReadoutCfg {
     area: Option<String>,
     objects: Option<String>,
+    detections: Option<String>,
     #[serde(default)]
     regions: Vec<RegionCfg>,
 }
@@ -896,6 +901,11 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         &readout.objects,
         crate::belief::PortKind::Objects,
     )?;
+    let detections = find(
+        "detections",
+        &readout.detections,
+        crate::belief::PortKind::Detections,
+    )?;
     Ok(Plan {
         source: path.to_path_buf(),
         dt_ns,
@@ -906,6 +916,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         stages,
         area,
         objects,
+        detections,
         regions,
     })
 }

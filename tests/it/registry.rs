@@ -17,6 +17,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "nav.motion_layer",
         "nav.synergy_layer",
         "nav.synergy_map",
+        "perc.depth_cloud",
     ];
     assert_eq!(names, expected);
 }

@@ -1,0 +1,112 @@
+//! `perc.depth_cloud`: the RGB-D snapshot's depth reprojected into a point cloud in the base frame
+//! (paper §"Point Cloud representation": depth reprojection, point transformation and the depth
+//! band Z ∈ [Z_min, Z_max]).
+//!
+//! For each pixel (u, v) with a depth reading z, `X = (u − c_x) z / f_x`, `Y = (v − c_y) z / f_y`,
+//! `Z = z` (u, v the integer pixel coordinates, as OpenCV and Open3D use them), kept when
+//! `Z_min ≤ Z ≤ Z_max`, then mapped to the base frame by the snapshot's camera pose. Each point
+//! remembers its pixel so later stages can project back to the image.
+
+use guider_core::perception::PointCloud;
+use guider_core::vision::{transform, DepthImage, Intrinsics, Pose};
+use guider_core::{
+    params, Cue, Output, ParamError, ParamSpec, PluginSpec, PortKind, Range, Stage, StageError,
+    TickContext,
+};
+use serde::Deserialize;
+
+/// Parameters of `perc.depth_cloud`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DepthCloudConfig {
+    /// Z_min: nearest depth kept; m; default 0.30 (the gripper, as d_min of the scan); range [0, inf).
+    pub z_min: f64,
+    /// Z_max: farthest depth kept; m; default 2.0 (distant clutter); range (z_min, inf).
+    pub z_max: f64,
+}
+
+impl Default for DepthCloudConfig {
+    fn default() -> Self {
+        Self { z_min: 0.30, z_max: 2.0 }
+    }
+}
+
+impl DepthCloudConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::NON_NEGATIVE.check("z_min", self.z_min)?;
+        Range::new(self.z_min, false, f64::INFINITY, true).check("z_max", self.z_max)
+    }
+}
+
+/// Reprojects a depth image into a cloud in the frame of `pose` (camera → target).
+pub fn depth_cloud(depth: &DepthImage, k: &Intrinsics, pose: &Pose, cfg: &DepthCloudConfig) -> PointCloud {
+    let mut cloud = PointCloud::default();
+    for v in 0..depth.height {
+        for u in 0..depth.width {
+            let Some(z) = depth.metres(u, v) else { continue };
+            if !(z >= cfg.z_min && z <= cfg.z_max) {
+                continue;
+            }
+            cloud.points.push(transform(pose, k.reproject(u as f64, v as f64, z)));
+            cloud.pixels.push(v * depth.width + u);
+        }
+    }
+    cloud
+}
+
+struct DepthCloudStage {
+    cfg: DepthCloudConfig,
+    cloud: PointCloud,
+}
+
+impl Cue for DepthCloudStage {
+    fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        self.cloud = depth_cloud(&snap.depth, &snap.intrinsics, &snap.pose, &self.cfg);
+        Ok(())
+    }
+    fn evidence(&self) -> Output<'_> {
+        Output::Cloud(&self.cloud)
+    }
+}
+
+fn build(t: &toml::Table) -> Result<Stage, ParamError> {
+    let cfg: DepthCloudConfig = params::parse(t)?;
+    cfg.validate()?;
+    Ok(Stage::Cue(Box::new(DepthCloudStage { cfg, cloud: PointCloud::default() })))
+}
+
+guider_core::inventory::submit! {
+    PluginSpec {
+        name: "perc.depth_cloud",
+        description: "Depth reprojection of the RGB-D snapshot into a base-frame point cloud, within the depth band",
+        paper: "Manipulation Phase: Point Cloud representation (depth reprojection, transformation, depth band)",
+        params: &[
+            ParamSpec { key: "z_min", symbol: "Z_min", unit: "m", default: "0.30", range: "[0, inf)", doc: "nearest depth kept" },
+            ParamSpec { key: "z_max", symbol: "Z_max", unit: "m", default: "2.0", range: "(z_min, inf)", doc: "farthest depth kept" },
+        ],
+        inputs: &[],
+        output: PortKind::Cloud,
+        build,
+        module: module_path!(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reprojects_valid_pixels_in_the_band() {
+        let k = Intrinsics { width: 3, height: 2, fx: 100.0, fy: 100.0, cx: 1.0, cy: 1.0 };
+        // Row 0: 1 m, no reading, 0.2 m (below Z_min); row 1: 0.5 m, 3 m (beyond Z_max), 1 m.
+        let depth = DepthImage { width: 3, height: 2, mm: vec![1000, 0, 200, 500, 3000, 1000] };
+        let c = depth_cloud(&depth, &k, &Pose::identity(), &DepthCloudConfig::default());
+        assert_eq!(c.pixels, vec![0, 3, 5]);
+        // Pixel (0, 0) at 1 m: X = (0 − 1)·1/100 = −0.01, Y = −0.01.
+        assert_eq!(c.points[0], [-0.01, -0.01, 1.0]);
+        // Pixel (2, 1) at 1 m: X = 0.01, Y = 0.
+        assert_eq!(c.points[2], [0.01, 0.0, 1.0]);
+    }
+}
