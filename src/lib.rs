@@ -7,8 +7,12 @@
 pub mod commands;
 pub mod demo;
 pub mod io;
+pub mod io_vision;
 pub mod npy;
+pub mod perceive;
 pub mod plot;
+pub mod ply;
+pub mod scan;
 
 /// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).
 pub fn link_plugins() {

@@ -52,6 +52,39 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Scene acquisition: fuse view_<k>_depth.png, view_<k>_camera.yaml, view_<k>_pose.json into one PLY.
+    Scan {
+        /// Folder holding the views.
+        #[arg(long)]
+        views: PathBuf,
+        /// Scan config: TOML with d_min, voxel, workspace, z_min, z_max (default: configs/scan.toml's paper values).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output PLY.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Manipulation perception: one RGB-D snapshot to ranked, feasibility-checked objects.
+    Perceive {
+        /// RGB image (8-bit PNG).
+        #[arg(long)]
+        rgb: PathBuf,
+        /// Depth image (16-bit PNG, millimetres, 0 = no reading).
+        #[arg(long)]
+        depth: PathBuf,
+        /// ROS camera-info YAML.
+        #[arg(long)]
+        camera: PathBuf,
+        /// Camera optical frame in the base frame: {"translation": [x, y, z], "rotation": [qx, qy, qz, qw]}.
+        #[arg(long)]
+        pose: Option<PathBuf>,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Validate a pipeline config.
     Check {
         /// The config file.
@@ -96,6 +129,17 @@ fn main() -> ExitCode {
             )
         }),
         Command::Check { config, print_plan } => commands::check(config, *print_plan),
+        Command::Scan { views, config, out } => guider::scan::scan_command(views, config.as_deref(), out),
+        Command::Perceive { rgb, depth, camera, pose, config, out } => {
+            guider::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out).map(|s| {
+                let mut text = String::new();
+                for w in &s.warnings {
+                    eprintln!("warning: {w}");
+                }
+                text += &format!("{} objects; outputs in {}\n", s.detections.objects.len(), out.display());
+                text
+            })
+        }
         Command::Plugins => commands::plugins(),
     };
     match result {

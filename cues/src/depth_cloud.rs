@@ -27,7 +27,10 @@ pub struct DepthCloudConfig {
 
 impl Default for DepthCloudConfig {
     fn default() -> Self {
-        Self { z_min: 0.30, z_max: 2.0 }
+        Self {
+            z_min: 0.30,
+            z_max: 2.0,
+        }
     }
 }
 
@@ -40,15 +43,24 @@ impl DepthCloudConfig {
 }
 
 /// Reprojects a depth image into a cloud in the frame of `pose` (camera → target).
-pub fn depth_cloud(depth: &DepthImage, k: &Intrinsics, pose: &Pose, cfg: &DepthCloudConfig) -> PointCloud {
+pub fn depth_cloud(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    pose: &Pose,
+    cfg: &DepthCloudConfig,
+) -> PointCloud {
     let mut cloud = PointCloud::default();
     for v in 0..depth.height {
         for u in 0..depth.width {
-            let Some(z) = depth.metres(u, v) else { continue };
+            let Some(z) = depth.metres(u, v) else {
+                continue;
+            };
             if !(z >= cfg.z_min && z <= cfg.z_max) {
                 continue;
             }
-            cloud.points.push(transform(pose, k.reproject(u as f64, v as f64, z)));
+            cloud
+                .points
+                .push(transform(pose, k.reproject(u as f64, v as f64, z)));
             cloud.pixels.push(v * depth.width + u);
         }
     }
@@ -62,7 +74,10 @@ struct DepthCloudStage {
 
 impl Cue for DepthCloudStage {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let snap =
+            ctx.obs.snapshot.as_ref().ok_or_else(|| {
+                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+            })?;
         self.cloud = depth_cloud(&snap.depth, &snap.intrinsics, &snap.pose, &self.cfg);
         Ok(())
     }
@@ -74,7 +89,10 @@ impl Cue for DepthCloudStage {
 fn build(t: &toml::Table) -> Result<Stage, ParamError> {
     let cfg: DepthCloudConfig = params::parse(t)?;
     cfg.validate()?;
-    Ok(Stage::Cue(Box::new(DepthCloudStage { cfg, cloud: PointCloud::default() })))
+    Ok(Stage::Cue(Box::new(DepthCloudStage {
+        cfg,
+        cloud: PointCloud::default(),
+    })))
 }
 
 guider_core::inventory::submit! {
@@ -99,9 +117,20 @@ mod tests {
 
     #[test]
     fn reprojects_valid_pixels_in_the_band() {
-        let k = Intrinsics { width: 3, height: 2, fx: 100.0, fy: 100.0, cx: 1.0, cy: 1.0 };
+        let k = Intrinsics {
+            width: 3,
+            height: 2,
+            fx: 100.0,
+            fy: 100.0,
+            cx: 1.0,
+            cy: 1.0,
+        };
         // Row 0: 1 m, no reading, 0.2 m (below Z_min); row 1: 0.5 m, 3 m (beyond Z_max), 1 m.
-        let depth = DepthImage { width: 3, height: 2, mm: vec![1000, 0, 200, 500, 3000, 1000] };
+        let depth = DepthImage {
+            width: 3,
+            height: 2,
+            mm: vec![1000, 0, 200, 500, 3000, 1000],
+        };
         let c = depth_cloud(&depth, &k, &Pose::identity(), &DepthCloudConfig::default());
         assert_eq!(c.pixels, vec![0, 3, 5]);
         // Pixel (0, 0) at 1 m: X = (0 − 1)·1/100 = −0.01, Y = −0.01.

@@ -1,1 +1,643 @@
-//! placeholder: being written
+//! `manip.object_pooling`: connected-object pooling of paper §"Object-level saliency fusion"
+//! ("Connected-object pooling"): pixels with `P* ≥ τ_ℓ` (τ_ℓ = 0.01) form a binary foreground;
+//! 8-connected components smaller than n_min = 10 px are discarded; a blob-specific Otsu pass
+//! removes low-probability halos; each remaining component O_i gets
+//! `g_i = min_{(u,v) ∈ O_i} P*(u, v)`; components are sorted by g_i and those above
+//! τ_rs = 0.05 are rescaled linearly to [g_min, g_max] = [0.5, 0.7]; G sets every object's pixels
+//! to its score.
+//!
+//! Thresholds are compared at the f32 precision of the map (`P* ≥ τ_ℓ as f32`,
+//! `g > τ_rs as f32`), so a pixel floored to exactly ε = 0.01 by the cascade is foreground.
+//!
+//! Steps, in order:
+//! 1. foreground `P* ≥ τ_ℓ`; 8-connected components (labelled in raster order); drop `< n_min`;
+//! 2. per component, Otsu's threshold on its own P* values, computed exactly on the floats (every
+//!    split between consecutive distinct sorted values is tried, the largest between-class
+//!    variance `w₀w₁(μ₀ − μ₁)²` wins, ties to the lower split; no 8-bit quantisation). The lower
+//!    class is removed only when it is a *halo*: `μ₀ ≤ otsu_max_ratio · μ₁` (default 0.5). A blob
+//!    whose values only drift (the centre bias makes every blob a gentle gradient) is split by
+//!    Otsu too, and would lose half its pixels; the ratio test keeps it whole. Halos in the
+//!    cascade differ from their blob by a factor λ_out/λ_in = 1/3 per feasibility mask, or 0.6/0.9
+//!    from the 2D fusion combined with one, far below 0.5. `otsu_max_ratio = 1` applies every
+//!    split (the literal reading);
+//! 3. connected components again on what is left; drop `< n_min` again;
+//! 4. `g_raw = min P*` per component; sort by g_raw descending, ties by the component's first
+//!    pixel in raster order;
+//! 5. with R = {i : g_i > τ_rs}, `g_lo = min_R g`, `g_hi = max_R g`:
+//!    `g′ = g_min + (g_max − g_min)(g − g_lo)/(g_hi − g_lo)`; if `g_hi = g_lo` (one component, or
+//!    all equal) every member of R gets g_max. Components not in R keep `g = g_raw`.
+
+use guider_core::vision::{FloatMap, Mask};
+use guider_core::{ParamError, ParamSpec, Range};
+use serde::Deserialize;
+use std::collections::VecDeque;
+
+/// Parameters of `manip.object_pooling`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectPoolingConfig {
+    /// τ_ℓ: foreground threshold `P* ≥ τ_ℓ`; unit 1; default 0.01; range (0, inf).
+    pub tau_l: f64,
+    /// n_min: smallest component kept; px; default 10; range [1, inf).
+    pub n_min: usize,
+    /// Whether to run the per-blob Otsu pass; default true.
+    pub otsu: bool,
+    /// Otsu's lower class is removed only if its mean is at most this times the upper class's
+    /// mean; unit 1; default 0.5; range (0, 1] (1 = always remove).
+    pub otsu_max_ratio: f64,
+    /// τ_rs: relevance threshold, components with `g > τ_rs` are rescaled; unit 1; default 0.05;
+    /// range [0, inf).
+    pub tau_rs: f64,
+    /// g_min: lower end of the rescaled range; unit 1; default 0.5; range [0, 1], ≤ g_max.
+    pub g_min: f64,
+    /// g_max: upper end of the rescaled range; unit 1; default 0.7; range [0, 1].
+    pub g_max: f64,
+}
+
+impl Default for ObjectPoolingConfig {
+    fn default() -> Self {
+        Self {
+            tau_l: 0.01,
+            n_min: 10,
+            otsu: true,
+            otsu_max_ratio: 0.5,
+            tau_rs: 0.05,
+            g_min: 0.5,
+            g_max: 0.7,
+        }
+    }
+}
+
+impl ObjectPoolingConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::POSITIVE.check("tau_l", self.tau_l)?;
+        if self.n_min < 1 {
+            return Err(ParamError::new("n_min", "expected at least 1 pixel"));
+        }
+        Range::UNIT_OPEN_CLOSED.check("otsu_max_ratio", self.otsu_max_ratio)?;
+        Range::NON_NEGATIVE.check("tau_rs", self.tau_rs)?;
+        Range::UNIT.check("g_min", self.g_min)?;
+        Range::UNIT.check("g_max", self.g_max)?;
+        if self.g_min > self.g_max {
+            return Err(ParamError::new(
+                "g_min",
+                format!("{} is above g_max = {}", self.g_min, self.g_max),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The parameters of `manip.object_pooling`, in the order of [`ObjectPoolingConfig`].
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "tau_l",
+        symbol: "τ_ℓ",
+        unit: "1",
+        default: "0.01",
+        range: "(0, inf)",
+        doc: "foreground threshold P* ≥ τ_ℓ",
+    },
+    ParamSpec {
+        key: "n_min",
+        symbol: "n_min",
+        unit: "px",
+        default: "10",
+        range: "[1, inf)",
+        doc: "8-connected components smaller than n_min are discarded (before and after Otsu)",
+    },
+    ParamSpec {
+        key: "otsu",
+        symbol: "-",
+        unit: "-",
+        default: "true",
+        range: "true | false",
+        doc: "run the blob-specific Otsu pass against low-probability halos",
+    },
+    ParamSpec {
+        key: "otsu_max_ratio",
+        symbol: "-",
+        unit: "1",
+        default: "0.5",
+        range: "(0, 1]",
+        doc: "Otsu's lower class is removed only if its mean ≤ this × the upper class's mean",
+    },
+    ParamSpec {
+        key: "tau_rs",
+        symbol: "τ_rs",
+        unit: "1",
+        default: "0.05",
+        range: "[0, inf)",
+        doc: "components with g > τ_rs are rescaled to [g_min, g_max]",
+    },
+    ParamSpec {
+        key: "g_min",
+        symbol: "g_min",
+        unit: "1",
+        default: "0.5",
+        range: "[0, 1], <= g_max",
+        doc: "lower end of the rescaled object scores",
+    },
+    ParamSpec {
+        key: "g_max",
+        symbol: "g_max",
+        unit: "1",
+        default: "0.7",
+        range: "[0, 1]",
+        doc: "upper end of the rescaled object scores (a single object gets g_max)",
+    },
+];
+
+/// One pooled object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledObject {
+    /// Its pixels.
+    pub mask: Mask,
+    /// Number of pixels.
+    pub pixels: usize,
+    /// `[u_min, v_min, u_max, v_max]`, inclusive (px).
+    pub bbox: [u32; 4],
+    /// The score g_i after rescaling (its p_i(0)).
+    pub g: f64,
+    /// `min P*` over the object, before rescaling.
+    pub g_raw: f64,
+}
+
+/// The pooling result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pooling {
+    /// Objects sorted by g, descending (ties by first pixel in raster order).
+    pub objects: Vec<PooledObject>,
+    /// G: each object's pixels set to its g, 0 elsewhere.
+    pub g_map: FloatMap,
+}
+
+/// Bad input to the pooling.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PoolingError {
+    /// The buffer does not hold width × height values.
+    #[error("P*: {len} values for a {width}×{height} image")]
+    BadBuffer {
+        /// Values held.
+        len: usize,
+        /// Width.
+        width: u32,
+        /// Height.
+        height: u32,
+    },
+    /// P* holds a negative or non-finite value.
+    #[error("P* at pixel {index} is {value}; expected a finite value ≥ 0")]
+    BadValue {
+        /// Pixel index.
+        index: usize,
+        /// The value.
+        value: f32,
+    },
+}
+
+/// 8-connected components of `fg` (`w × h`, row-major), in raster order of their first pixel;
+/// each component's pixel indices ascending. `fg` must hold `w · h` flags; otherwise no
+/// component is returned.
+pub fn components8(fg: &[bool], w: usize, h: usize) -> Vec<Vec<usize>> {
+    if fg.len() != w * h {
+        return Vec::new();
+    }
+    let mut seen = vec![false; fg.len()];
+    let mut out = Vec::new();
+    let mut queue = VecDeque::new();
+    for start in 0..fg.len() {
+        if !fg[start] || seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        queue.push_back(start);
+        let mut comp = Vec::new();
+        while let Some(p) = queue.pop_front() {
+            comp.push(p);
+            let (u, v) = ((p % w) as i64, (p / w) as i64);
+            for dv in -1..=1i64 {
+                for du in -1..=1i64 {
+                    let (x, y) = (u + du, v + dv);
+                    if (du, dv) == (0, 0) || x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                        continue;
+                    }
+                    let q = y as usize * w + x as usize;
+                    if fg[q] && !seen[q] {
+                        seen[q] = true;
+                        queue.push_back(q);
+                    }
+                }
+            }
+        }
+        comp.sort_unstable();
+        out.push(comp);
+    }
+    out
+}
+
+/// Otsu's split of `values`, exact on the floats: returns `(t, μ₀, μ₁)` where the lower class is
+/// `v ≤ t`, or `None` when all values are equal (or there are fewer than two).
+pub fn otsu_split(values: &[f64]) -> Option<(f64, f64, f64)> {
+    let mut v = values.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    let total: f64 = v.iter().sum();
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    let mut below = 0.0;
+    for k in 1..n {
+        below += v[k - 1];
+        if v[k - 1] == v[k] {
+            continue;
+        }
+        let (w0, w1) = (k as f64 / n as f64, (n - k) as f64 / n as f64);
+        let (m0, m1) = (below / k as f64, (total - below) / (n - k) as f64);
+        let var = w0 * w1 * (m1 - m0) * (m1 - m0);
+        if best.is_none_or(|(b, ..)| var > b) {
+            best = Some((var, v[k - 1], m0, m1));
+        }
+    }
+    best.map(|(_, t, m0, m1)| (t, m0, m1))
+}
+
+/// Pools P* into scored objects.
+///
+/// # Arguments
+/// * `p_star` — the cascade's output P* (values ≥ 0, finite).
+///
+/// # Returns
+/// The objects, sorted, and the map G.
+pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, PoolingError> {
+    let (w, h) = (p_star.width as usize, p_star.height as usize);
+    let n = w * h;
+    if p_star.data.len() != n {
+        return Err(PoolingError::BadBuffer {
+            len: p_star.data.len(),
+            width: p_star.width,
+            height: p_star.height,
+        });
+    }
+    if let Some((index, &value)) = p_star
+        .data
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(PoolingError::BadValue { index, value });
+    }
+    let p: Vec<f64> = p_star.data.iter().map(|&v| v as f64).collect();
+    // Thresholds compare at the map's f32 precision, so that a floored P* = ε = 0.01 passes
+    // τ_ℓ = 0.01 (0.01_f32 < 0.01_f64).
+    let (tau_l, tau_rs) = (cfg.tau_l as f32, cfg.tau_rs as f32);
+    let relevant_g = |g: f64| g as f32 > tau_rs;
+    // 1. Foreground, components, size filter.
+    let fg: Vec<bool> = p_star.data.iter().map(|&v| v >= tau_l).collect();
+    let mut keep = vec![false; n];
+    for comp in components8(&fg, w, h) {
+        if comp.len() < cfg.n_min {
+            continue;
+        }
+        // 2. Per-blob Otsu against halos.
+        let mut cut = f64::NEG_INFINITY;
+        if cfg.otsu {
+            let vals: Vec<f64> = comp.iter().map(|&i| p[i]).collect();
+            if let Some((t, m0, m1)) = otsu_split(&vals) {
+                if m0 <= cfg.otsu_max_ratio * m1 {
+                    cut = t;
+                }
+            }
+        }
+        for &i in &comp {
+            keep[i] = p[i] > cut;
+        }
+    }
+    // 3. Components again, size filter again; 4. scores.
+    struct Raw {
+        pixels: Vec<usize>,
+        g_raw: f64,
+    }
+    let mut raw: Vec<Raw> = components8(&keep, w, h)
+        .into_iter()
+        .filter(|c| c.len() >= cfg.n_min)
+        .map(|pixels| {
+            let g_raw = pixels.iter().map(|&i| p[i]).fold(f64::INFINITY, f64::min);
+            Raw { pixels, g_raw }
+        })
+        .collect();
+    raw.sort_by(|a, b| {
+        b.g_raw
+            .total_cmp(&a.g_raw)
+            .then(a.pixels[0].cmp(&b.pixels[0]))
+    });
+    // 5. Rescale the relevant ones.
+    let relevant: Vec<f64> = raw
+        .iter()
+        .map(|r| r.g_raw)
+        .filter(|&g| relevant_g(g))
+        .collect();
+    let g_lo = relevant.iter().cloned().fold(f64::INFINITY, f64::min);
+    let g_hi = relevant.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let rescale = |g: f64| {
+        if !relevant_g(g) {
+            g
+        } else if g_hi > g_lo {
+            cfg.g_min + (cfg.g_max - cfg.g_min) * (g - g_lo) / (g_hi - g_lo)
+        } else {
+            cfg.g_max
+        }
+    };
+    let mut g_map = FloatMap::filled(p_star.width, p_star.height, 0.0);
+    let objects = raw
+        .into_iter()
+        .map(|r| {
+            let g = rescale(r.g_raw);
+            let mut mask = Mask::empty(p_star.width, p_star.height);
+            let mut bbox = [u32::MAX, u32::MAX, 0, 0];
+            for &i in &r.pixels {
+                mask.data[i] = true;
+                g_map.data[i] = g as f32;
+                let (u, v) = ((i % w) as u32, (i / w) as u32);
+                bbox = [
+                    bbox[0].min(u),
+                    bbox[1].min(v),
+                    bbox[2].max(u),
+                    bbox[3].max(v),
+                ];
+            }
+            PooledObject {
+                mask,
+                pixels: r.pixels.len(),
+                bbox,
+                g,
+                g_raw: r.g_raw,
+            }
+        })
+        .collect();
+    Ok(Pooling { objects, g_map })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn map(w: u32, h: u32) -> FloatMap {
+        FloatMap::filled(w, h, 0.0)
+    }
+
+    fn fill(m: &mut FloatMap, u: std::ops::Range<u32>, v: std::ops::Range<u32>, val: f32) {
+        for y in v {
+            for x in u.clone() {
+                m.data[(y * m.width + x) as usize] = val;
+            }
+        }
+    }
+
+    fn set(m: &mut FloatMap, u: u32, v: u32, val: f32) {
+        m.data[(v * m.width + u) as usize] = val;
+    }
+
+    #[test]
+    fn blobs_scored_by_their_minimum_and_rescaled() {
+        let mut m = map(30, 20);
+        // A: 4×4 at 0.8 with one pixel 0.6 → g_raw 0.6 (Otsu: 0.6 vs 0.8, ratio 0.75 > 0.5: kept).
+        fill(&mut m, 1..5, 1..5, 0.8);
+        set(&mut m, 2, 2, 0.6);
+        // B: 4×4 at 0.3 with one pixel 0.2 → 0.2.
+        fill(&mut m, 10..14, 1..5, 0.3);
+        set(&mut m, 11, 3, 0.2);
+        // C: 4×4 at 0.4 → 0.4.
+        fill(&mut m, 20..24, 1..5, 0.4);
+        // D: 4×4 at 0.03 → 0.03, below τ_rs = 0.05: keeps its score.
+        fill(&mut m, 1..5, 10..14, 0.03);
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        let g: Vec<f64> = out.objects.iter().map(|o| o.g).collect();
+        let raw: Vec<f64> = out.objects.iter().map(|o| o.g_raw).collect();
+        // Sorted by g: A 0.6, C 0.4, B 0.2, D 0.03. R = {A, B, C}, g_lo = 0.2, g_hi = 0.6:
+        // A → 0.5 + 0.2·0.4/0.4 = 0.7; C → 0.5 + 0.2·0.2/0.4 = 0.6; B → 0.5; D stays 0.03.
+        for (a, b) in raw.iter().zip([0.6, 0.4, 0.2, 0.03]) {
+            assert!((a - b).abs() < 1e-7, "{raw:?}");
+        }
+        for (a, b) in g.iter().zip([0.7, 0.6, 0.5, 0.03]) {
+            assert!((a - b).abs() < 1e-6, "{g:?}");
+        }
+        assert_eq!(out.objects[0].pixels, 16);
+        assert_eq!(out.objects[0].bbox, [1, 1, 4, 4]);
+        assert_eq!(out.objects[1].bbox, [20, 1, 23, 4]);
+        // G carries each object's score on its pixels only.
+        assert!((out.g_map.data[(2 * 30 + 2) as usize] - 0.7).abs() < 1e-6);
+        assert!((out.g_map.data[(3 * 30 + 11) as usize] - 0.5).abs() < 1e-6);
+        assert!((out.g_map.data[(12 * 30 + 2) as usize] - 0.03).abs() < 1e-6);
+        assert_eq!(out.g_map.data[(10 * 30 + 20) as usize], 0.0);
+        // The literal Otsu (every split applied) cuts A's 0.6 pixel: g_raw(A) = 0.8, and B's
+        // 0.2 pixel: g_raw(B) = 0.3.
+        let literal = ObjectPoolingConfig {
+            otsu_max_ratio: 1.0,
+            ..Default::default()
+        };
+        let out = pool(&m, &literal).unwrap();
+        assert!((out.objects[0].g_raw - 0.8).abs() < 1e-7 && out.objects[0].pixels == 15);
+        assert!((out.objects[2].g_raw - 0.3).abs() < 1e-7);
+    }
+
+    #[test]
+    fn specks_are_dropped() {
+        let mut m = map(20, 10);
+        fill(&mut m, 2..7, 2..7, 0.5); // 25 px
+        fill(&mut m, 12..17, 3..4, 0.9); // a 5 px speck
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].pixels, 25);
+        assert_eq!(out.g_map.data[3 * 20 + 14], 0.0);
+        // Below τ_ℓ = 0.01 is background: a 25 px blob at 0.009 is no object.
+        let mut m = map(20, 10);
+        fill(&mut m, 2..7, 2..7, 0.009);
+        assert!(pool(&m, &ObjectPoolingConfig::default())
+            .unwrap()
+            .objects
+            .is_empty());
+    }
+
+    #[test]
+    fn otsu_removes_a_halo_that_joins_two_blobs() {
+        // Two 5×5 blobs of 0.8 at u ∈ [3, 8) and [13, 18), v ∈ [3, 8); a ring of 0.05 two pixels
+        // wide around the first, widened into a bridge to the second (u ∈ [1, 13), v ∈ [1, 10)).
+        let mut m = map(22, 12);
+        fill(&mut m, 1..13, 1..10, 0.05);
+        fill(&mut m, 3..8, 3..8, 0.8);
+        fill(&mut m, 13..18, 3..8, 0.8);
+        // Without Otsu: one component (25 + 25 + 108 − 25 ring px), min 0.05, not above τ_rs.
+        let off = ObjectPoolingConfig {
+            otsu: false,
+            ..Default::default()
+        };
+        let out = pool(&m, &off).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].pixels, 108 + 25);
+        assert_eq!(out.objects[0].g, 0.05f32 as f64);
+        // Otsu: classes {0.05} (83 px) and {0.8} (50 px), μ₀/μ₁ = 0.0625 ≤ 0.5: the ring goes,
+        // the blobs separate; equal minima 0.8 → both g_max = 0.7; sorted by first pixel.
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        assert_eq!(out.objects.len(), 2);
+        assert!(out
+            .objects
+            .iter()
+            .all(|o| o.pixels == 25 && (o.g - 0.7).abs() < 1e-12));
+        assert_eq!(out.objects[0].bbox, [3, 3, 7, 7]);
+        assert_eq!(out.objects[1].bbox, [13, 3, 17, 7]);
+    }
+
+    #[test]
+    fn floored_pixels_are_foreground() {
+        // The cascade floors weak evidence to 0.01_f32, which is below 0.01_f64: still ≥ τ_ℓ.
+        let mut m = map(10, 10);
+        fill(&mut m, 2..6, 2..6, 0.01);
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].g, 0.01f32 as f64);
+        // And a blob at exactly τ_rs = 0.05 is not above it.
+        fill(&mut m, 2..6, 2..6, 0.05);
+        assert_eq!(
+            pool(&m, &ObjectPoolingConfig::default()).unwrap().objects[0].g,
+            0.05f32 as f64
+        );
+    }
+
+    #[test]
+    fn single_component_gets_g_max() {
+        let mut m = map(10, 10);
+        fill(&mut m, 2..6, 2..6, 0.33);
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].g, 0.7);
+        assert!((out.objects[0].g_raw - 0.33).abs() < 1e-7);
+        // Above 1 (unclipped cascade) is fine too.
+        fill(&mut m, 2..6, 2..6, 1.8);
+        assert_eq!(
+            pool(&m, &ObjectPoolingConfig::default()).unwrap().objects[0].g,
+            0.7
+        );
+    }
+
+    #[test]
+    fn diagonal_pixels_connect() {
+        // Two 3×3 blocks touching at one corner: one 8-connected component of 18 px.
+        let mut m = map(10, 10);
+        fill(&mut m, 1..4, 1..4, 0.5);
+        fill(&mut m, 4..7, 4..7, 0.5);
+        let out = pool(&m, &ObjectPoolingConfig::default()).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].pixels, 18);
+    }
+
+    #[test]
+    fn components_in_raster_order() {
+        // 4×3:  1 0 0 1
+        //       0 1 0 1
+        //       0 0 0 0
+        let fg = [1, 0, 0, 1, 0, 1, 0, 1, 0, 0, 0, 0].map(|b| b == 1);
+        assert_eq!(components8(&fg, 4, 3), vec![vec![0, 5], vec![3, 7]]);
+        assert!(components8(&fg, 4, 4).is_empty());
+    }
+
+    #[test]
+    fn otsu_split_by_hand() {
+        // [0.1, 0.1, 0.9, 0.9]: split after the 0.1s, μ₀ = 0.1, μ₁ = 0.9.
+        assert_eq!(otsu_split(&[0.9, 0.1, 0.9, 0.1]), Some((0.1, 0.1, 0.9)));
+        // [1, 2, 3]: split after 1: w₀w₁(μ₁ − μ₀)² = (1/3)(2/3)(1.5)² = 0.5;
+        // after 2: (2/3)(1/3)(1.5)² = 0.5. Tie → the lower split, t = 1.
+        assert_eq!(otsu_split(&[3.0, 1.0, 2.0]), Some((1.0, 1.0, 2.5)));
+        assert_eq!(otsu_split(&[0.4; 5]), None);
+        assert_eq!(otsu_split(&[]), None);
+    }
+
+    #[test]
+    fn bad_input() {
+        let mut m = map(3, 3);
+        m.data[4] = f32::NAN;
+        assert!(matches!(
+            pool(&m, &ObjectPoolingConfig::default()),
+            Err(PoolingError::BadValue { index: 4, .. })
+        ));
+        m.data.pop();
+        assert!(matches!(
+            pool(&m, &ObjectPoolingConfig::default()),
+            Err(PoolingError::BadBuffer { .. })
+        ));
+        let e = map(0, 0);
+        assert!(pool(&e, &ObjectPoolingConfig::default())
+            .unwrap()
+            .objects
+            .is_empty());
+    }
+
+    #[test]
+    fn config_ranges() {
+        let cfg = ObjectPoolingConfig::default();
+        assert!(cfg.validate().is_ok());
+        let bad = ObjectPoolingConfig {
+            g_min: 0.8,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "g_min");
+        let bad = ObjectPoolingConfig {
+            tau_l: f64::NAN,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "tau_l");
+        let bad = ObjectPoolingConfig { n_min: 0, ..cfg };
+        assert_eq!(bad.validate().unwrap_err().key, "n_min");
+        let t: toml::Table = toml::from_str("n_min = 20\notsu = false").unwrap();
+        let p: ObjectPoolingConfig = guider_core::params::parse(&t).unwrap();
+        assert!(p.n_min == 20 && !p.otsu && p.g_max == 0.7);
+        let keys: Vec<_> = PARAMS.iter().map(|p| p.key).collect();
+        assert_eq!(
+            keys,
+            [
+                "tau_l",
+                "n_min",
+                "otsu",
+                "otsu_max_ratio",
+                "tau_rs",
+                "g_min",
+                "g_max"
+            ]
+        );
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn pooled_objects_are_disjoint_sorted_and_in_range(
+            vals in proptest::collection::vec(prop_oneof![Just(0.0f32), 0.0f32..1.5], 16 * 12)
+        ) {
+            let m = FloatMap { width: 16, height: 12, data: vals };
+            let cfg = ObjectPoolingConfig::default();
+            let out = pool(&m, &cfg).unwrap();
+            let mut used = vec![false; m.data.len()];
+            for (k, o) in out.objects.iter().enumerate() {
+                prop_assert!(o.pixels >= cfg.n_min);
+                prop_assert_eq!(o.mask.count(), o.pixels);
+                if o.g_raw > cfg.tau_rs {
+                    prop_assert!(o.g >= cfg.g_min - 1e-12 && o.g <= cfg.g_max + 1e-12);
+                } else {
+                    prop_assert_eq!(o.g, o.g_raw);
+                }
+                if k > 0 {
+                    prop_assert!(out.objects[k - 1].g >= o.g);
+                }
+                for (i, &b) in o.mask.data.iter().enumerate() {
+                    if b {
+                        prop_assert!(!used[i]);
+                        used[i] = true;
+                        prop_assert!(m.data[i] as f64 >= o.g_raw);
+                        prop_assert_eq!(out.g_map.data[i], o.g as f32);
+                    }
+                }
+            }
+            // Same input, same output.
+            prop_assert_eq!(pool(&m, &cfg).unwrap(), out);
+        }
+    }
+}

@@ -1,1 +1,541 @@
-//! placeholder: being written
+//! `manip.pixel_cascade`: the pixel-level cascade of paper §"Object-level saliency fusion"
+//! ("Pixel level cascade", steps (i)–(iv)), starting from the fused map `P⁽⁰⁾` of
+//! §"2D Saliency Fusion":
+//!
+//! 1. centre bias `P ← w_c ⊙ P`, `w_c(u, v) = exp(−((u − c_x)² + (v − c_y)²)/(2σ_c²))`,
+//!    σ_c = 240 px around the principal point. `(u, v)` is the integer pixel index, whose centre
+//!    is at coordinate `(u, v)` in the convention of `Intrinsics::project` (ROS / OpenCV);
+//! 2. for each feasibility mask M in the tool's list (M_bbox, M_morph, M_adv-obj, M_adv-rect):
+//!    `P ← λ_in P` where M = 1 and `λ_out P` where M = 0, λ_in = 1.2, λ_out = 0.4;
+//! 3. depth weighting `P ← w_d ⊙ P`, `w_d = exp(−α_d (z − z0)²)`, α_d = 1.5 m⁻², z0 = 1 m,
+//!    only where `P > 0.3` (strictly, the P after step 2) and the depth is valid (finite, > 0);
+//!    other pixels are unchanged;
+//! 4. floor `P* = max(P, ε)`, ε = 0.01, only where `P⁽⁰⁾ > 0` (positive evidence); background
+//!    pixels stay 0.
+//!
+//! Values are **not clipped** by default: λ_in = 1.2 may push P above 1 (0.9 · 1.2⁴ ≈ 1.87 inside
+//! all four masks). The λ are relative weights, and clipping after each step would tie every
+//! object that is feasible everywhere at 1 and lose the 0.6 / 0.9 agreement of the 2D fusion;
+//! pooling rescales the scores to [0.5, 0.7] anyway. `clip_to_unit = true` clips to 1 after every
+//! step instead.
+//!
+//! Every intermediate map is returned, named as the stages of the paper's figure of intermediate
+//! probability masks: `center`, then one per mask under the name it is given (`bbox`, `morph`,
+//! `adv_obj`, `adv_rect`), `depth`, `floor`.
+
+use guider_core::vision::{FloatMap, Intrinsics, Mask};
+use guider_core::{ParamError, ParamSpec, Range};
+use serde::Deserialize;
+
+/// Parameters of `manip.pixel_cascade`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PixelCascadeConfig {
+    /// σ_c: width of the centre bias; px; default 240; range (0, inf).
+    pub sigma_c: f64,
+    /// λ_in: factor inside a feasibility mask; unit 1; default 1.2; range [0, inf).
+    pub lambda_in: f64,
+    /// λ_out: factor outside a feasibility mask; unit 1; default 0.4; range [0, inf).
+    pub lambda_out: f64,
+    /// α_d: depth weighting rate; 1/m²; default 1.5; range [0, inf).
+    pub alpha_d: f64,
+    /// z0: nominal working distance; m; default 1.0; range (0, inf).
+    pub z0: f64,
+    /// Depth weighting applies where P > this ("only where P > 0.3"); unit 1; default 0.3;
+    /// range [0, inf).
+    pub depth_gate: f64,
+    /// ε: floor on pixels with positive evidence; unit 1; default 0.01; range [0, 1].
+    pub floor: f64,
+    /// Whether to clip P to 1 after every step; default false (see the module doc).
+    pub clip_to_unit: bool,
+}
+
+impl Default for PixelCascadeConfig {
+    fn default() -> Self {
+        Self {
+            sigma_c: 240.0,
+            lambda_in: 1.2,
+            lambda_out: 0.4,
+            alpha_d: 1.5,
+            z0: 1.0,
+            depth_gate: 0.3,
+            floor: 0.01,
+            clip_to_unit: false,
+        }
+    }
+}
+
+impl PixelCascadeConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::POSITIVE.check("sigma_c", self.sigma_c)?;
+        Range::NON_NEGATIVE.check("lambda_in", self.lambda_in)?;
+        Range::NON_NEGATIVE.check("lambda_out", self.lambda_out)?;
+        Range::NON_NEGATIVE.check("alpha_d", self.alpha_d)?;
+        Range::POSITIVE.check("z0", self.z0)?;
+        Range::NON_NEGATIVE.check("depth_gate", self.depth_gate)?;
+        Range::UNIT.check("floor", self.floor)?;
+        Ok(())
+    }
+}
+
+/// The parameters of `manip.pixel_cascade`, in the order of [`PixelCascadeConfig`].
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "sigma_c",
+        symbol: "σ_c",
+        unit: "px",
+        default: "240.0",
+        range: "(0, inf)",
+        doc: "width of the Gaussian centre bias around the principal point",
+    },
+    ParamSpec {
+        key: "lambda_in",
+        symbol: "λ_in",
+        unit: "1",
+        default: "1.2",
+        range: "[0, inf)",
+        doc: "factor on pixels inside a feasibility mask",
+    },
+    ParamSpec {
+        key: "lambda_out",
+        symbol: "λ_out",
+        unit: "1",
+        default: "0.4",
+        range: "[0, inf)",
+        doc: "factor on pixels outside a feasibility mask",
+    },
+    ParamSpec {
+        key: "alpha_d",
+        symbol: "α_d",
+        unit: "1/m²",
+        default: "1.5",
+        range: "[0, inf)",
+        doc: "rate of the depth weighting exp(−α_d (z − z0)²)",
+    },
+    ParamSpec {
+        key: "z0",
+        symbol: "z0",
+        unit: "m",
+        default: "1.0",
+        range: "(0, inf)",
+        doc: "nominal working distance",
+    },
+    ParamSpec {
+        key: "depth_gate",
+        symbol: "-",
+        unit: "1",
+        default: "0.3",
+        range: "[0, inf)",
+        doc: "depth weighting applies only where P > depth_gate",
+    },
+    ParamSpec {
+        key: "floor",
+        symbol: "ε",
+        unit: "1",
+        default: "0.01",
+        range: "[0, 1]",
+        doc: "floor imposed on pixels with positive evidence (P⁽⁰⁾ > 0)",
+    },
+    ParamSpec {
+        key: "clip_to_unit",
+        symbol: "-",
+        unit: "-",
+        default: "false",
+        range: "true | false",
+        doc: "clip P to 1 after every step (the paper does not say; off keeps the boosts' order)",
+    },
+];
+
+/// The cascade's maps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CascadeOutput {
+    /// Every stage in order: (name, P after it); names `center`, each mask's, `depth`, `floor`.
+    pub stages: Vec<(String, FloatMap)>,
+    /// P*: the last stage's map (after the floor).
+    pub p_star: FloatMap,
+}
+
+/// Bad input to the cascade.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CascadeError {
+    /// An input differs in size from P⁽⁰⁾ (or a buffer has the wrong length).
+    #[error("{what} is {got:?} but P⁽⁰⁾ is {expected:?} (width, height), or a buffer has the wrong length")]
+    SizeMismatch {
+        /// Which input.
+        what: String,
+        /// Its size.
+        got: (u32, u32),
+        /// The size of P⁽⁰⁾.
+        expected: (u32, u32),
+    },
+    /// P⁽⁰⁾ holds a negative or non-finite value.
+    #[error("P⁽⁰⁾ at pixel {index} is {value}; expected a finite value ≥ 0")]
+    BadValue {
+        /// Pixel index.
+        index: usize,
+        /// The value.
+        value: f32,
+    },
+    /// Two masks share a name, or a mask uses a reserved stage name.
+    #[error("mask name `{0}` is used twice or is a reserved stage name (center, depth, floor)")]
+    BadName(String),
+}
+
+/// Runs the cascade.
+///
+/// # Arguments
+/// * `p0` — the fused 2D saliency P⁽⁰⁾ (values ≥ 0).
+/// * `z` — depth (m) per pixel, e.g. the fusion's z-buffer; 0 (or NaN, or negative) where
+///   unknown.
+/// * `intrinsics` — gives the principal point (c_x, c_y).
+/// * `masks` — the tool's feasibility masks in order, with their stage names.
+///
+/// # Returns
+/// Every intermediate map and P*.
+pub fn cascade(
+    p0: &FloatMap,
+    z: &FloatMap,
+    intrinsics: &Intrinsics,
+    masks: &[(&str, &Mask)],
+    cfg: &PixelCascadeConfig,
+) -> Result<CascadeOutput, CascadeError> {
+    let (w, h) = (p0.width, p0.height);
+    let n = w as usize * h as usize;
+    let size = |what: &str, got: (u32, u32), len: usize| {
+        if got != (w, h) || len != n {
+            Err(CascadeError::SizeMismatch {
+                what: what.to_string(),
+                got,
+                expected: (w, h),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    size("P⁽⁰⁾", (w, h), p0.data.len())?;
+    size("z", (z.width, z.height), z.data.len())?;
+    size("camera", (intrinsics.width, intrinsics.height), n)?;
+    let mut names: Vec<&str> = vec!["center", "depth", "floor"];
+    for (name, m) in masks {
+        if names.contains(name) {
+            return Err(CascadeError::BadName(name.to_string()));
+        }
+        names.push(name);
+        size(name, (m.width, m.height), m.data.len())?;
+    }
+    if let Some((index, &value)) = p0
+        .data
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(CascadeError::BadValue { index, value });
+    }
+
+    let clip = |v: f64| if cfg.clip_to_unit { v.min(1.0) } else { v };
+    let map = |data: Vec<f32>| FloatMap {
+        width: w,
+        height: h,
+        data,
+    };
+    let mut stages = Vec::with_capacity(masks.len() + 3);
+    let wu = w.max(1) as usize;
+
+    // (i) centre bias, separable: w_c = exp(−(u − c_x)²/2σ²) · exp(−(v − c_y)²/2σ²).
+    let two_s2 = 2.0 * cfg.sigma_c * cfg.sigma_c;
+    let gauss = |d: f64| (-(d * d) / two_s2).exp();
+    let wu_row: Vec<f64> = (0..wu).map(|u| gauss(u as f64 - intrinsics.cx)).collect();
+    let wv_col: Vec<f64> = (0..h as usize)
+        .map(|v| gauss(v as f64 - intrinsics.cy))
+        .collect();
+    let mut p: Vec<f32> = p0
+        .data
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| clip(wu_row[i % wu] * wv_col[i / wu] * v as f64) as f32)
+        .collect();
+    stages.push(("center".into(), map(p.clone())));
+
+    // (ii) one multiplication per feasibility mask.
+    for (name, m) in masks {
+        for (v, &inside) in p.iter_mut().zip(&m.data) {
+            let lambda = if inside {
+                cfg.lambda_in
+            } else {
+                cfg.lambda_out
+            };
+            *v = clip(lambda * *v as f64) as f32;
+        }
+        stages.push((name.to_string(), map(p.clone())));
+    }
+
+    // (iii) depth weighting where P > gate and depth is valid.
+    // The gate compares at the map's f32 precision (P = 0.3_f32 is not above 0.3).
+    let gate = cfg.depth_gate as f32;
+    for (v, &zz) in p.iter_mut().zip(&z.data) {
+        if *v > gate && zz.is_finite() && zz > 0.0 {
+            let dz = zz as f64 - cfg.z0;
+            *v = clip((-cfg.alpha_d * dz * dz).exp() * *v as f64) as f32;
+        }
+    }
+    stages.push(("depth".into(), map(p.clone())));
+
+    // (iv) floor on positive evidence.
+    let eps = cfg.floor as f32;
+    for (v, &e) in p.iter_mut().zip(&p0.data) {
+        if e > 0.0 {
+            *v = v.max(eps);
+        }
+    }
+    let p_star = map(p);
+    stages.push(("floor".into(), p_star.clone()));
+    Ok(CascadeOutput { stages, p_star })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(w: u32, h: u32, cx: f64, cy: f64) -> Intrinsics {
+        Intrinsics {
+            width: w,
+            height: h,
+            fx: 500.0,
+            fy: 500.0,
+            cx,
+            cy,
+        }
+    }
+
+    fn fmap(w: u32, h: u32, data: Vec<f32>) -> FloatMap {
+        FloatMap {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
+    fn close(a: f32, b: f64) -> bool {
+        (a as f64 - b).abs() <= 1e-6 * b.abs().max(1e-3)
+    }
+
+    /// A 3×2 image, principal point (1, 0.5), σ_c = 2 px:
+    /// pixels (0,0) (1,0) (2,0) / (0,1) (1,1) (2,1) all lie at squared distance 1.25 except
+    /// (1, 0) and (1, 1) at 0.25, so w_c = exp(−1.25/8) = 0.855345 or exp(−0.25/8) = 0.969233.
+    fn tiny() -> (FloatMap, FloatMap, Intrinsics, PixelCascadeConfig) {
+        let p0 = fmap(3, 2, vec![0.9, 0.6, 0.0, 0.9, 0.6, 0.6]);
+        let z = fmap(3, 2, vec![1.2, 0.5, f32::NAN, f32::NAN, 1.0, 1.0]);
+        let cfg = PixelCascadeConfig {
+            sigma_c: 2.0,
+            ..Default::default()
+        };
+        (p0, z, cam(3, 2, 1.0, 0.5), cfg)
+    }
+
+    #[test]
+    fn centre_bias_by_hand() {
+        let (p0, z, k, cfg) = tiny();
+        let out = cascade(&p0, &z, &k, &[], &cfg).unwrap();
+        let c = &out.stages[0];
+        assert_eq!(c.0, "center");
+        let (wf, wn) = ((-1.25f64 / 8.0).exp(), (-0.25f64 / 8.0).exp());
+        // 0.9·w_far, 0.6·w_near, 0, 0.9·w_far, 0.6·w_near, 0.6·w_far.
+        let want = [0.9 * wf, 0.6 * wn, 0.0, 0.9 * wf, 0.6 * wn, 0.6 * wf];
+        for (a, b) in c.1.data.iter().zip(want) {
+            assert!(close(*a, b), "{a} vs {b}");
+        }
+        // Default σ_c = 240 on 640×480, principal point (319.5, 239.5): a corner pixel (0, 0)
+        // has d² = 319.5² + 239.5² = 159 440.5, w_c = exp(−159 440.5/115 200) = 0.250566.
+        let big = FloatMap::filled(640, 480, 1.0);
+        let zb = FloatMap::filled(640, 480, f32::NAN);
+        let out = cascade(
+            &big,
+            &zb,
+            &cam(640, 480, 319.5, 239.5),
+            &[],
+            &Default::default(),
+        )
+        .unwrap();
+        let want = (-159_440.5f64 / 115_200.0).exp();
+        assert!(
+            close(out.stages[0].1.data[0], want),
+            "{}",
+            out.stages[0].1.data[0]
+        );
+        assert!((want - 0.250566).abs() < 1e-6);
+    }
+
+    #[test]
+    fn mask_multiplication_by_hand() {
+        let (p0, z, k, cfg) = tiny();
+        // M_bbox covers pixels 0, 1 and 4; M_morph covers pixel 0.
+        let bbox = Mask {
+            width: 3,
+            height: 2,
+            data: vec![true, true, false, false, true, false],
+        };
+        let mut morph = Mask::empty(3, 2);
+        morph.data[0] = true;
+        let out = cascade(&p0, &z, &k, &[("bbox", &bbox), ("morph", &morph)], &cfg).unwrap();
+        let names: Vec<_> = out.stages.iter().map(|s| s.0.as_str()).collect();
+        assert_eq!(names, ["center", "bbox", "morph", "depth", "floor"]);
+        let (wf, wn) = ((-1.25f64 / 8.0).exp(), (-0.25f64 / 8.0).exp());
+        let c = [0.9 * wf, 0.6 * wn, 0.0, 0.9 * wf, 0.6 * wn, 0.6 * wf];
+        // bbox: ×1.2 in {0, 1, 4}, ×0.4 elsewhere; morph: ×1.2 at 0, ×0.4 elsewhere.
+        let after_bbox = [
+            c[0] * 1.2,
+            c[1] * 1.2,
+            0.0,
+            c[3] * 0.4,
+            c[4] * 1.2,
+            c[5] * 0.4,
+        ];
+        let after_morph = [
+            after_bbox[0] * 1.2,
+            after_bbox[1] * 0.4,
+            0.0,
+            after_bbox[3] * 0.4,
+            after_bbox[4] * 0.4,
+            after_bbox[5] * 0.4,
+        ];
+        for (a, b) in out.stages[1].1.data.iter().zip(after_bbox) {
+            assert!(close(*a, b), "{a} vs {b}");
+        }
+        for (a, b) in out.stages[2].1.data.iter().zip(after_morph) {
+            assert!(close(*a, b), "{a} vs {b}");
+        }
+        // Pixel 0 = 0.9 · 0.855345 · 1.44 = 1.108527: above 1, not clipped by default.
+        assert!(out.stages[2].1.data[0] > 1.1);
+        let clipped = PixelCascadeConfig {
+            clip_to_unit: true,
+            ..cfg
+        };
+        let out = cascade(&p0, &z, &k, &[("bbox", &bbox), ("morph", &morph)], &clipped).unwrap();
+        // 0.9 · 0.855345 · 1.2 = 0.923773, then ·1.2 = 1.108527 → 1.
+        assert_eq!(out.stages[2].1.data[0], 1.0);
+    }
+
+    #[test]
+    fn depth_weighting_by_hand() {
+        let (p0, z, k, cfg) = tiny();
+        let out = cascade(&p0, &z, &k, &[], &cfg).unwrap();
+        let c = &out.stages[0].1.data;
+        let d = &out.stages[1].1.data;
+        assert_eq!(out.stages[1].0, "depth");
+        // Pixel 0: P = 0.769811 > 0.3, z = 1.2: w_d = exp(−1.5 · 0.2²) = exp(−0.06) = 0.941765.
+        assert!(close(d[0], c[0] as f64 * (-0.06f64).exp()), "{}", d[0]);
+        // Pixel 1: P = 0.581540 > 0.3, z = 0.5: w_d = exp(−1.5 · 0.25) = exp(−0.375) = 0.687289.
+        assert!(close(d[1], c[1] as f64 * (-0.375f64).exp()), "{}", d[1]);
+        // Pixel 3: no depth (NaN), unchanged; pixel 4: z = z0, w_d = 1.
+        assert_eq!(d[3], c[3]);
+        assert_eq!(d[4], c[4]);
+        // Gate: with a gate of 0.6 pixels 1 (0.58) and 4 are left alone; pixel 0 still weighted.
+        let gated = PixelCascadeConfig {
+            depth_gate: 0.6,
+            ..cfg
+        };
+        let out = cascade(&p0, &z, &k, &[], &gated).unwrap();
+        assert_eq!(out.stages[1].1.data[1], c[1]);
+        assert!(close(
+            out.stages[1].1.data[0],
+            c[0] as f64 * (-0.06f64).exp()
+        ));
+        // Strictly above: P = 0.3 exactly (w_c = 1 with σ_c = 1e9) is not weighted at z = 2.
+        let p = fmap(1, 1, vec![0.3]);
+        let zz = fmap(1, 1, vec![2.0]);
+        let wide = PixelCascadeConfig {
+            sigma_c: 1e9,
+            ..Default::default()
+        };
+        let out = cascade(&p, &zz, &cam(1, 1, 0.0, 0.0), &[], &wide).unwrap();
+        assert_eq!(out.p_star.data[0], 0.3);
+    }
+
+    #[test]
+    fn floor_only_on_positive_evidence() {
+        // P⁽⁰⁾ = [0.6, 0, 0.6, 0.9], σ_c = 1e9 so w_c = 1 exactly, λ_out = 0.01.
+        // Mask m covers nothing:      [0.006, 0, 0.006, 0.009].
+        // Mask n covers pixel 3:      [0.00006, 0, 0.00006, 0.0108].
+        // Depth: no pixel above 0.3.  Floor where P⁽⁰⁾ > 0: [0.01, 0, 0.01, 0.0108].
+        let p0 = fmap(2, 2, vec![0.6, 0.0, 0.6, 0.9]);
+        let z = fmap(2, 2, vec![1.0, 1.0, 1.0, 2.0]);
+        let k = cam(2, 2, 0.5, 0.5);
+        let cfg = PixelCascadeConfig {
+            sigma_c: 1e9,
+            lambda_out: 0.01,
+            ..Default::default()
+        };
+        let none = Mask::empty(2, 2);
+        let mut pix3 = Mask::empty(2, 2);
+        pix3.data[3] = true;
+        let out = cascade(&p0, &z, &k, &[("m", &none), ("n", &pix3)], &cfg).unwrap();
+        let m = &out.stages[1].1.data;
+        assert!(close(m[0], 0.006) && m[1] == 0.0 && close(m[3], 0.009));
+        let f = &out.p_star.data;
+        assert_eq!((f[0], f[2]), (0.01, 0.01));
+        assert_eq!(f[1], 0.0);
+        assert!(close(f[3], 0.0108), "{}", f[3]);
+        assert_eq!(out.stages.last().unwrap().1, out.p_star);
+        // Depth applied above the gate: P⁽⁰⁾ = 0.9 at z = 2 with no masks: 0.9 · exp(−1.5).
+        let out = cascade(&p0, &z, &k, &[], &cfg).unwrap();
+        assert!(close(out.p_star.data[3], 0.9 * (-1.5f64).exp()));
+        assert!(close(out.p_star.data[0], 0.6));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let (p0, z, k, cfg) = tiny();
+        let small = Mask::empty(2, 2);
+        assert!(matches!(
+            cascade(&p0, &z, &k, &[("bbox", &small)], &cfg),
+            Err(CascadeError::SizeMismatch { .. })
+        ));
+        let m = Mask::empty(3, 2);
+        assert_eq!(
+            cascade(&p0, &z, &k, &[("depth", &m)], &cfg),
+            Err(CascadeError::BadName("depth".into()))
+        );
+        assert_eq!(
+            cascade(&p0, &z, &k, &[("a", &m), ("a", &m)], &cfg),
+            Err(CascadeError::BadName("a".into()))
+        );
+        let mut bad = p0.clone();
+        bad.data[2] = f32::NAN;
+        assert!(matches!(
+            cascade(&bad, &z, &k, &[], &cfg),
+            Err(CascadeError::BadValue { index: 2, .. })
+        ));
+        assert!(matches!(
+            cascade(&p0, &z, &cam(4, 2, 1.0, 1.0), &[], &cfg),
+            Err(CascadeError::SizeMismatch { .. })
+        ));
+        // Empty image: four empty stages.
+        let e = FloatMap::filled(0, 0, 0.0);
+        let out = cascade(&e, &e, &cam(0, 0, 0.0, 0.0), &[], &cfg).unwrap();
+        assert_eq!(out.stages.len(), 3);
+        assert!(out.p_star.data.is_empty());
+    }
+
+    #[test]
+    fn config_ranges() {
+        let cfg = PixelCascadeConfig::default();
+        assert!(cfg.validate().is_ok());
+        let bad = PixelCascadeConfig {
+            sigma_c: 0.0,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "sigma_c");
+        let bad = PixelCascadeConfig {
+            lambda_in: f64::NAN,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "lambda_in");
+        let t: toml::Table = toml::from_str("sigma_c = 100.0\nclip_to_unit = true").unwrap();
+        let p: PixelCascadeConfig = guider_core::params::parse(&t).unwrap();
+        assert!(p.clip_to_unit && p.sigma_c == 100.0 && p.lambda_in == 1.2);
+        assert_eq!(PARAMS.len(), 8);
+        assert_eq!(PARAMS[7].key, "clip_to_unit");
+    }
+}

@@ -1,1 +1,972 @@
-//! placeholder: being written
+//! `manip.prompted_segmentation`: one instance mask and one confidence per prompt pixel, standing
+//! in for FastSAM (paper §"Saliency from FastSAM": masks covering more than 25 % of the image and
+//! masks with confidence below τ_conf = 0.4 are rejected, and the rest are merged,
+//! `F(u, v) = ⋁_i M_i*(u, v)`).
+//!
+//! A prompt is a projected cluster centroid `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)`; its seed is
+//! the nearest pixel `(round u, round v)` (pixel centres at integer coordinates, as in
+//! [`Intrinsics::project`]). If the seed has no depth, the nearest pixel with depth within
+//! `seed_radius` is used (ties in raster order).
+//!
+//! **Mask: depth-continuous region growing.** From the seed the mask grows over 4- (or 8-)
+//! connected pixels `q` next to a mask pixel `p` when both have depth and
+//! `|z_p − z_q| ≤ max(step_abs, step_rel · min(z_p, z_q))` (a smooth surface); optionally also
+//! `‖rgb_p − rgb_q‖ ≤ color_step`; and, when the support plane is given, when p and q lie on the
+//! same side of it (signed distance `≤ plane_tol` is "on the plane", as in plane removal). The last
+//! rule cuts an object from the table along its contact edge, where the depth is continuous. The
+//! criterion is symmetric, so a mask is the connected component of its seed: prompts on the same
+//! object give identical masks.
+//!
+//! **Confidence: depth separation of the border.** Over the 4-neighbour edges from a mask pixel p
+//! to a pixel q outside the mask (edges leaving the image included), the confidence is the
+//! fraction where q is *behind* p: `z_q − z_p > max(edge_jump_abs, edge_jump_rel · z_p)`, or q has
+//! no depth (`missing_is_edge`). Edges leaving the image, contact edges and occluding edges (q
+//! nearer) do not count as separating. An object standing free in front of the table scores near
+//! 1; the bare table, bounded by the image border and by the objects standing on it, scores near 0.
+
+use guider_core::vision::{DepthImage, Intrinsics, Mask, Pose, RgbImage};
+use guider_core::{ParamError, ParamSpec, Range};
+use serde::Deserialize;
+use std::collections::VecDeque;
+
+/// Parameters of `manip.prompted_segmentation`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PromptedSegmentationConfig {
+    /// Largest mask kept, as a fraction of the image ("more than 25 %"); unit 1; default 0.25;
+    /// range (0, 1].
+    pub max_area_fraction: f64,
+    /// τ_conf: smallest confidence kept; unit 1; default 0.4; range [0, 1].
+    pub tau_conf: f64,
+    /// Absolute depth step allowed between neighbours of one surface; m; default 0.003;
+    /// range (0, inf).
+    pub step_abs: f64,
+    /// Relative depth step allowed between neighbours, times the nearer depth; unit 1;
+    /// default 0.01; range [0, 1).
+    pub step_rel: f64,
+    /// Growth connectivity, 4 or 8; default 4.
+    pub connectivity: u8,
+    /// Absolute depth jump behind a border pixel that makes it separating; m; default 0.01;
+    /// range (0, inf).
+    pub edge_jump_abs: f64,
+    /// Relative depth jump behind a border pixel, times its depth; unit 1; default 0.0;
+    /// range [0, 1).
+    pub edge_jump_rel: f64,
+    /// Whether a border neighbour without depth counts as separating; default true.
+    pub missing_is_edge: bool,
+    /// Whether growth also requires colour continuity; default false.
+    pub use_color: bool,
+    /// Largest RGB distance between neighbours when `use_color`; 8-bit levels; default 30;
+    /// range (0, 442].
+    pub color_step: f64,
+    /// Signed distance to the support plane at or below which a pixel is "on the plane"; m;
+    /// default 0.005; range [0, inf).
+    pub plane_tol: f64,
+    /// Search radius for a seed with depth when the prompt pixel has none; px; default 2;
+    /// range [0, 50].
+    pub seed_radius: u32,
+}
+
+impl Default for PromptedSegmentationConfig {
+    fn default() -> Self {
+        Self {
+            max_area_fraction: 0.25,
+            tau_conf: 0.4,
+            step_abs: 0.003,
+            step_rel: 0.01,
+            connectivity: 4,
+            edge_jump_abs: 0.01,
+            edge_jump_rel: 0.0,
+            missing_is_edge: true,
+            use_color: false,
+            color_step: 30.0,
+            plane_tol: 0.005,
+            seed_radius: 2,
+        }
+    }
+}
+
+impl PromptedSegmentationConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::UNIT_OPEN_CLOSED.check("max_area_fraction", self.max_area_fraction)?;
+        Range::UNIT.check("tau_conf", self.tau_conf)?;
+        Range::POSITIVE.check("step_abs", self.step_abs)?;
+        Range::new(0.0, true, 1.0, false).check("step_rel", self.step_rel)?;
+        if self.connectivity != 4 && self.connectivity != 8 {
+            return Err(ParamError::new(
+                "connectivity",
+                format!("{} is not 4 or 8", self.connectivity),
+            ));
+        }
+        Range::POSITIVE.check("edge_jump_abs", self.edge_jump_abs)?;
+        Range::new(0.0, true, 1.0, false).check("edge_jump_rel", self.edge_jump_rel)?;
+        Range::new(0.0, false, 442.0, true).check("color_step", self.color_step)?;
+        Range::NON_NEGATIVE.check("plane_tol", self.plane_tol)?;
+        Range::new(0.0, true, 50.0, true).check("seed_radius", self.seed_radius as f64)?;
+        Ok(())
+    }
+}
+
+/// The parameters of `manip.prompted_segmentation`, in the order of
+/// [`PromptedSegmentationConfig`].
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "max_area_fraction",
+        symbol: "-",
+        unit: "1",
+        default: "0.25",
+        range: "(0, 1]",
+        doc: "masks covering more than this fraction of the image are dropped",
+    },
+    ParamSpec {
+        key: "tau_conf",
+        symbol: "τ_conf",
+        unit: "1",
+        default: "0.4",
+        range: "[0, 1]",
+        doc: "masks whose confidence is below τ_conf are dropped",
+    },
+    ParamSpec {
+        key: "step_abs",
+        symbol: "-",
+        unit: "m",
+        default: "0.003",
+        range: "(0, inf)",
+        doc: "absolute depth step allowed between neighbours of one surface",
+    },
+    ParamSpec {
+        key: "step_rel",
+        symbol: "-",
+        unit: "1",
+        default: "0.01",
+        range: "[0, 1)",
+        doc: "relative depth step allowed between neighbours (times the nearer depth)",
+    },
+    ParamSpec {
+        key: "connectivity",
+        symbol: "-",
+        unit: "-",
+        default: "4",
+        range: "4 | 8",
+        doc: "pixel connectivity of the region growing",
+    },
+    ParamSpec {
+        key: "edge_jump_abs",
+        symbol: "-",
+        unit: "m",
+        default: "0.01",
+        range: "(0, inf)",
+        doc: "depth jump behind a border pixel that counts as separating (absolute part)",
+    },
+    ParamSpec {
+        key: "edge_jump_rel",
+        symbol: "-",
+        unit: "1",
+        default: "0.0",
+        range: "[0, 1)",
+        doc: "depth jump behind a border pixel that counts as separating (relative part)",
+    },
+    ParamSpec {
+        key: "missing_is_edge",
+        symbol: "-",
+        unit: "-",
+        default: "true",
+        range: "true | false",
+        doc: "a border neighbour without depth counts as separating",
+    },
+    ParamSpec {
+        key: "use_color",
+        symbol: "-",
+        unit: "-",
+        default: "false",
+        range: "true | false",
+        doc: "growth also requires colour continuity (needs the RGB image)",
+    },
+    ParamSpec {
+        key: "color_step",
+        symbol: "-",
+        unit: "8-bit levels",
+        default: "30.0",
+        range: "(0, 442]",
+        doc: "largest RGB distance between grown neighbours when use_color",
+    },
+    ParamSpec {
+        key: "plane_tol",
+        symbol: "-",
+        unit: "m",
+        default: "0.005",
+        range: "[0, inf)",
+        doc: "signed distance to the support plane at or below which a pixel is on the plane",
+    },
+    ParamSpec {
+        key: "seed_radius",
+        symbol: "-",
+        unit: "px",
+        default: "2",
+        range: "[0, 50]",
+        doc: "search radius for a seed with depth when the prompt pixel has none",
+    },
+];
+
+/// The support plane `n·p + d = 0` in the camera optical frame, unit normal pointing toward the
+/// camera (so the camera centre has signed distance `d > 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportPlane {
+    /// Unit normal n (camera frame).
+    pub normal: [f64; 3],
+    /// Offset d (m).
+    pub offset: f64,
+}
+
+impl SupportPlane {
+    /// A plane in the camera frame from any non-zero normal; normalised and flipped toward the
+    /// camera. Fails for a non-finite plane or one through the camera centre.
+    pub fn new(normal: [f64; 3], offset: f64) -> Result<Self, String> {
+        let n = (normal[0].powi(2) + normal[1].powi(2) + normal[2].powi(2)).sqrt();
+        if !(n > 1e-12 && n.is_finite() && offset.is_finite()) {
+            return Err(format!(
+                "support plane needs a finite non-zero normal and offset, got {normal:?}, {offset}"
+            ));
+        }
+        let (mut nn, mut d) = (normal.map(|c| c / n), offset / n);
+        if d.abs() < 1e-9 {
+            return Err("the support plane passes through the camera centre".into());
+        }
+        if d < 0.0 {
+            nn = nn.map(|c| -c);
+            d = -d;
+        }
+        Ok(Self {
+            normal: nn,
+            offset: d,
+        })
+    }
+
+    /// The camera-frame plane of a base-frame plane `n_b·p_b + d_b = 0`, for the camera pose
+    /// `p_b = R p_c + t`: `n_c = Rᵀ n_b`, `d_c = d_b + n_b·t`.
+    pub fn from_base(normal: [f64; 3], offset: f64, cam_in_base: &Pose) -> Result<Self, String> {
+        let nb = nalgebra::Vector3::from(normal);
+        let nc = cam_in_base.rotation.inverse() * nb;
+        let t = cam_in_base.translation.vector;
+        Self::new([nc.x, nc.y, nc.z], offset + nb.dot(&t))
+    }
+
+    /// Signed distance of a camera-frame point (positive on the camera's side).
+    #[inline]
+    pub fn distance(&self, p: [f64; 3]) -> f64 {
+        self.normal[0] * p[0] + self.normal[1] * p[1] + self.normal[2] * p[2] + self.offset
+    }
+}
+
+/// What happened to one prompt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// The mask is merged into F.
+    Kept,
+    /// The mask covers more than `max_area_fraction` of the image.
+    TooLarge,
+    /// The confidence is below τ_conf.
+    LowConfidence,
+    /// The prompt's nearest pixel lies outside the image (or the prompt is not finite).
+    OutsideImage,
+    /// No pixel with depth within `seed_radius` of the prompt.
+    NoDepth,
+}
+
+/// The result for one prompt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PromptMask {
+    /// Index of the prompt in the input list.
+    pub prompt: usize,
+    /// The prompt (u, v) as given (px).
+    pub uv: [f64; 2],
+    /// The seed pixel grown from, if any.
+    pub seed: Option<[u32; 2]>,
+    /// The grown mask (`None` for `OutsideImage` and `NoDepth`).
+    pub mask: Option<Mask>,
+    /// Pixels in the mask.
+    pub pixels: usize,
+    /// Mask area over image area.
+    pub area_fraction: f64,
+    /// Depth separation of the mask's border, in [0, 1] (0 without a mask).
+    pub confidence: f64,
+    /// Kept or why not.
+    pub verdict: Verdict,
+}
+
+/// Output of the prompted segmentation: every prompt's mask and the merged F.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segmentation {
+    /// One entry per prompt, in prompt order.
+    pub masks: Vec<PromptMask>,
+    /// F = OR of the kept masks.
+    pub f: Mask,
+}
+
+/// Bad input to the prompted segmentation.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SegmentationError {
+    /// A buffer does not hold width × height values.
+    #[error("{what}: {len} values for a {width}×{height} image")]
+    BadBuffer {
+        /// Which image.
+        what: &'static str,
+        /// Values held.
+        len: usize,
+        /// Width.
+        width: u32,
+        /// Height.
+        height: u32,
+    },
+    /// Two inputs differ in size.
+    #[error("depth is {depth:?} but {what} is {other:?} (width, height)")]
+    SizeMismatch {
+        /// The other input.
+        what: &'static str,
+        /// Depth size.
+        depth: (u32, u32),
+        /// The other size.
+        other: (u32, u32),
+    },
+    /// `use_color` without an RGB image.
+    #[error("use_color = true needs the RGB image")]
+    MissingRgb,
+}
+
+struct Grower<'a> {
+    w: usize,
+    h: usize,
+    z: Vec<f64>,
+    rgb: Option<&'a [[u8; 3]]>,
+    on_plane: Option<Vec<bool>>,
+    cfg: &'a PromptedSegmentationConfig,
+}
+
+impl Grower<'_> {
+    fn joins(&self, p: usize, q: usize) -> bool {
+        let (zp, zq) = (self.z[p], self.z[q]);
+        if zq <= 0.0 {
+            return false;
+        }
+        let tol = self.cfg.step_abs.max(self.cfg.step_rel * zp.min(zq));
+        if (zp - zq).abs() > tol {
+            return false;
+        }
+        if let Some(on) = &self.on_plane {
+            if on[p] != on[q] {
+                return false;
+            }
+        }
+        if let (true, Some(rgb)) = (self.cfg.use_color, self.rgb) {
+            let d2: f64 = (0..3)
+                .map(|k| (rgb[p][k] as f64 - rgb[q][k] as f64).powi(2))
+                .sum();
+            if d2 > self.cfg.color_step * self.cfg.color_step {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Grows the component of `seed`, writing `id` into `label`; returns its pixels in BFS order.
+    fn grow(&self, seed: usize, id: u32, label: &mut [u32]) -> Vec<usize> {
+        const N4: [(i64, i64); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
+        const N8: [(i64, i64); 8] = [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (-1, 1),
+            (1, -1),
+            (-1, -1),
+        ];
+        let nb: &[(i64, i64)] = if self.cfg.connectivity == 8 { &N8 } else { &N4 };
+        let mut out = vec![seed];
+        let mut queue = VecDeque::from([seed]);
+        label[seed] = id;
+        while let Some(p) = queue.pop_front() {
+            let (u, v) = ((p % self.w) as i64, (p / self.w) as i64);
+            for &(du, dv) in nb {
+                let (x, y) = (u + du, v + dv);
+                if x < 0 || y < 0 || x >= self.w as i64 || y >= self.h as i64 {
+                    continue;
+                }
+                let q = y as usize * self.w + x as usize;
+                if label[q] == u32::MAX && self.joins(p, q) {
+                    label[q] = id;
+                    out.push(q);
+                    queue.push_back(q);
+                }
+            }
+        }
+        out
+    }
+
+    /// Fraction of the border's 4-neighbour edges that separate in depth.
+    fn confidence(&self, pixels: &[usize], label: &[u32], id: u32) -> f64 {
+        let (mut sep, mut total) = (0usize, 0usize);
+        for &p in pixels {
+            let (u, v) = ((p % self.w) as i64, (p / self.w) as i64);
+            for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
+                let (x, y) = (u + du, v + dv);
+                if x < 0 || y < 0 || x >= self.w as i64 || y >= self.h as i64 {
+                    total += 1;
+                    continue;
+                }
+                let q = y as usize * self.w + x as usize;
+                if label[q] == id {
+                    continue;
+                }
+                total += 1;
+                let zq = self.z[q];
+                let separated = if zq <= 0.0 {
+                    self.cfg.missing_is_edge
+                } else {
+                    let zp = self.z[p];
+                    zq - zp > self.cfg.edge_jump_abs.max(self.cfg.edge_jump_rel * zp)
+                };
+                if separated {
+                    sep += 1;
+                }
+            }
+        }
+        if total == 0 {
+            0.0
+        } else {
+            sep as f64 / total as f64
+        }
+    }
+
+    fn seed(&self, uv: [f64; 2]) -> Result<usize, Verdict> {
+        let (u, v) = (uv[0].round(), uv[1].round());
+        if !(u >= 0.0 && v >= 0.0 && u < self.w as f64 && v < self.h as f64) {
+            return Err(Verdict::OutsideImage);
+        }
+        let (u, v) = (u as i64, v as i64);
+        let r = self.cfg.seed_radius as i64;
+        let mut best: Option<(i64, usize)> = None;
+        for y in (v - r).max(0)..=(v + r).min(self.h as i64 - 1) {
+            for x in (u - r).max(0)..=(u + r).min(self.w as i64 - 1) {
+                let q = y as usize * self.w + x as usize;
+                let d2 = (x - u).pow(2) + (y - v).pow(2);
+                if self.z[q] > 0.0 && d2 <= r * r && best.is_none_or(|(b, _)| d2 < b) {
+                    best = Some((d2, q));
+                }
+            }
+        }
+        best.map(|(_, q)| q).ok_or(Verdict::NoDepth)
+    }
+}
+
+/// Segments one mask per prompt and merges the kept ones into F.
+///
+/// # Arguments
+/// * `depth` — the depth image (mm, 0 = no reading).
+/// * `rgb` — the colour image of the same size; needed only when `use_color`.
+/// * `intrinsics` — the camera (used to place pixels relative to `plane`).
+/// * `plane` — the support plane in the camera frame, if known.
+/// * `prompts` — prompt pixels (u, v), e.g. projected cluster centroids.
+///
+/// # Returns
+/// One [`PromptMask`] per prompt, in order, and F.
+pub fn segment(
+    depth: &DepthImage,
+    rgb: Option<&RgbImage>,
+    intrinsics: &Intrinsics,
+    plane: Option<&SupportPlane>,
+    prompts: &[[f64; 2]],
+    cfg: &PromptedSegmentationConfig,
+) -> Result<Segmentation, SegmentationError> {
+    let (w, h) = (depth.width as usize, depth.height as usize);
+    let n = w * h;
+    if depth.mm.len() != n {
+        return Err(SegmentationError::BadBuffer {
+            what: "depth",
+            len: depth.mm.len(),
+            width: depth.width,
+            height: depth.height,
+        });
+    }
+    if let Some(c) = rgb {
+        if (c.width, c.height) != (depth.width, depth.height) {
+            return Err(SegmentationError::SizeMismatch {
+                what: "RGB",
+                depth: (depth.width, depth.height),
+                other: (c.width, c.height),
+            });
+        }
+        if c.data.len() != n {
+            return Err(SegmentationError::BadBuffer {
+                what: "RGB",
+                len: c.data.len(),
+                width: c.width,
+                height: c.height,
+            });
+        }
+    } else if cfg.use_color {
+        return Err(SegmentationError::MissingRgb);
+    }
+    if plane.is_some() && (intrinsics.width, intrinsics.height) != (depth.width, depth.height) {
+        return Err(SegmentationError::SizeMismatch {
+            what: "camera",
+            depth: (depth.width, depth.height),
+            other: (intrinsics.width, intrinsics.height),
+        });
+    }
+    let z: Vec<f64> = depth.mm.iter().map(|&d| d as f64 / 1000.0).collect();
+    let on_plane = plane.map(|pl| {
+        (0..n)
+            .map(|i| {
+                let p = intrinsics.reproject((i % w) as f64, (i / w) as f64, z[i]);
+                z[i] > 0.0 && pl.distance(p) <= cfg.plane_tol
+            })
+            .collect()
+    });
+    let g = Grower {
+        w,
+        h,
+        z,
+        rgb: rgb.map(|c| c.data.as_slice()),
+        on_plane,
+        cfg,
+    };
+    let mut label = vec![u32::MAX; n];
+    // (mask, pixels, confidence) per grown component, indexed by label.
+    let mut comps: Vec<(Mask, usize, f64)> = Vec::new();
+    let mut f = Mask::empty(depth.width, depth.height);
+    let mut masks = Vec::with_capacity(prompts.len());
+    for (i, &uv) in prompts.iter().enumerate() {
+        let seed = match g.seed(uv) {
+            Ok(s) => s,
+            Err(verdict) => {
+                masks.push(PromptMask {
+                    prompt: i,
+                    uv,
+                    seed: None,
+                    mask: None,
+                    pixels: 0,
+                    area_fraction: 0.0,
+                    confidence: 0.0,
+                    verdict,
+                });
+                continue;
+            }
+        };
+        if label[seed] == u32::MAX {
+            let id = comps.len() as u32;
+            let pix = g.grow(seed, id, &mut label);
+            let conf = g.confidence(&pix, &label, id);
+            let mut m = Mask::empty(depth.width, depth.height);
+            for &p in &pix {
+                m.data[p] = true;
+            }
+            comps.push((m, pix.len(), conf));
+        }
+        let (m, pixels, confidence) = &comps[label[seed] as usize];
+        let area_fraction = *pixels as f64 / n as f64;
+        let verdict = if area_fraction > cfg.max_area_fraction {
+            Verdict::TooLarge
+        } else if *confidence < cfg.tau_conf {
+            Verdict::LowConfidence
+        } else {
+            Verdict::Kept
+        };
+        if verdict == Verdict::Kept {
+            for (fv, &mv) in f.data.iter_mut().zip(&m.data) {
+                *fv |= mv;
+            }
+        }
+        masks.push(PromptMask {
+            prompt: i,
+            uv,
+            seed: Some([(seed % w) as u32, (seed / w) as u32]),
+            mask: Some(m.clone()),
+            pixels: *pixels,
+            area_fraction,
+            confidence: *confidence,
+            verdict,
+        });
+    }
+    Ok(Segmentation { masks, f })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: u32 = 80;
+    const H: u32 = 60;
+
+    fn cam() -> Intrinsics {
+        cam_f(100.0)
+    }
+
+    fn cam_f(f: f64) -> Intrinsics {
+        Intrinsics {
+            width: W,
+            height: H,
+            fx: f,
+            fy: f,
+            cx: 39.5,
+            cy: 29.5,
+        }
+    }
+
+    /// Top-down: plane at z = 1 m, a box whose top is at z = 0.9 m over u ∈ [30, 50),
+    /// v ∈ [20, 35).
+    fn box_on_plane() -> DepthImage {
+        let mm = (0..H)
+            .flat_map(|v| (0..W).map(move |u| (u, v)))
+            .map(|(u, v)| {
+                if (30..50).contains(&u) && (20..35).contains(&v) {
+                    900
+                } else {
+                    1000
+                }
+            })
+            .collect();
+        DepthImage {
+            width: W,
+            height: H,
+            mm,
+        }
+    }
+
+    /// Ray-cast depth (mm) of a table plane tilted toward the camera and a cube standing on it,
+    /// seen obliquely so the cube's front face meets the table along a depth-continuous edge.
+    /// Returns the depth, the table plane (camera frame) and the cube's true pixel set.
+    fn oblique_scene() -> (DepthImage, SupportPlane, Vec<bool>) {
+        let k = cam_f(300.0);
+        // Table through (0, 0, 1) with normal toward the camera, tilted 40° about x.
+        let a = 40f64.to_radians();
+        let n = [0.0, -a.cos(), -a.sin()];
+        let p0 = [0.0, 0.0, 1.0];
+        let d = -(n[0] * p0[0] + n[1] * p0[1] + n[2] * p0[2]);
+        let plane = SupportPlane::new(n, d).unwrap();
+        // Table frame: e1 = x, e2 along the table (in the plane), up = plane normal.
+        let up = plane.normal;
+        let e1 = [1.0, 0.0, 0.0];
+        let e2 = [
+            up[1] * e1[2] - up[2] * e1[1],
+            up[2] * e1[0] - up[0] * e1[2],
+            up[0] * e1[1] - up[1] * e1[0],
+        ];
+        let half = 0.03; // a 6 cm cube standing on the table at p0
+        let c = [
+            p0[0] + up[0] * half,
+            p0[1] + up[1] * half,
+            p0[2] + up[2] * half,
+        ];
+        let axes = [e1, e2, up];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let mut mm = Vec::new();
+        let mut truth = Vec::new();
+        for v in 0..H {
+            for u in 0..W {
+                let r = [(u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0];
+                // Slab test in the cube's frame; t is the ray parameter, z = t (r_z = 1).
+                let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+                for ax in axes {
+                    let o = -dot(c, ax);
+                    let dd = dot(r, ax);
+                    if dd.abs() < 1e-12 {
+                        if o.abs() > half {
+                            t0 = f64::INFINITY;
+                        }
+                        continue;
+                    }
+                    let (ta, tb) = ((-half - o) / dd, (half - o) / dd);
+                    t0 = t0.max(ta.min(tb));
+                    t1 = t1.min(ta.max(tb));
+                }
+                let t_plane = -plane.offset / dot(plane.normal, r);
+                let (z, hit) = if t0 <= t1 && t0 > 0.0 && t0 < t_plane {
+                    (t0, true)
+                } else {
+                    (t_plane, false)
+                };
+                mm.push((z * 1000.0).round() as u16);
+                truth.push(hit);
+            }
+        }
+        (
+            DepthImage {
+                width: W,
+                height: H,
+                mm,
+            },
+            plane,
+            truth,
+        )
+    }
+
+    #[test]
+    fn prompt_on_box_gives_the_box_with_full_confidence() {
+        let d = box_on_plane();
+        let cfg = PromptedSegmentationConfig::default();
+        let s = segment(&d, None, &cam(), None, &[[40.2, 27.4]], &cfg).unwrap();
+        let m = &s.masks[0];
+        assert_eq!(m.verdict, Verdict::Kept);
+        assert_eq!(m.seed, Some([40, 27]));
+        assert_eq!(m.pixels, 20 * 15);
+        // Every border edge sees the plane 100 mm behind: 70 of 70 edges separate.
+        assert_eq!(m.confidence, 1.0);
+        assert_eq!(s.f, *m.mask.as_ref().unwrap());
+        assert!(s.f.get(30, 20) && s.f.get(49, 34) && !s.f.get(29, 20) && !s.f.get(49, 35));
+    }
+
+    #[test]
+    fn prompt_on_plane_is_dropped_by_area_and_by_confidence() {
+        let d = box_on_plane();
+        let cfg = PromptedSegmentationConfig::default();
+        let s = segment(&d, None, &cam(), None, &[[5.0, 5.0]], &cfg).unwrap();
+        let m = &s.masks[0];
+        // The plane: 4800 − 300 = 4500 px, 93.75 % of the image.
+        assert_eq!(m.pixels, 4500);
+        assert_eq!(m.verdict, Verdict::TooLarge);
+        // Its border: 2·(80 + 60) = 280 image-border edges and 70 edges onto the box, which is
+        // nearer; none separates.
+        assert_eq!(m.confidence, 0.0);
+        assert_eq!(s.f.count(), 0);
+        // Even with no area limit the confidence drops it.
+        let no_area = PromptedSegmentationConfig {
+            max_area_fraction: 1.0,
+            ..cfg
+        };
+        let s = segment(&d, None, &cam(), None, &[[5.0, 5.0]], &no_area).unwrap();
+        assert_eq!(s.masks[0].verdict, Verdict::LowConfidence);
+        assert_eq!(s.f.count(), 0);
+    }
+
+    #[test]
+    fn two_prompts_on_one_box_give_equal_masks_that_merge_into_one() {
+        let d = box_on_plane();
+        let cfg = PromptedSegmentationConfig::default();
+        let s = segment(&d, None, &cam(), None, &[[32.0, 22.0], [47.0, 33.0]], &cfg).unwrap();
+        assert_eq!(s.masks.len(), 2);
+        assert_eq!(s.masks[0].mask, s.masks[1].mask);
+        assert_eq!(s.masks[1].prompt, 1);
+        assert!(s.masks.iter().all(|m| m.verdict == Verdict::Kept));
+        assert_eq!(s.f, *s.masks[0].mask.as_ref().unwrap());
+        assert_eq!(s.f.count(), 300);
+    }
+
+    #[test]
+    fn oblique_cube_is_cut_from_the_table_by_the_plane() {
+        let (d, plane, truth) = oblique_scene();
+        let truth_px = truth.iter().filter(|&&t| t).count();
+        assert!(truth_px > 200, "{truth_px}");
+        let cfg = PromptedSegmentationConfig::default();
+        let k = cam_f(300.0);
+        let a = 40f64.to_radians();
+        let centre = k
+            .project([0.0, -0.05 * a.cos(), 1.0 - 0.05 * a.sin()])
+            .unwrap();
+        // Without the plane the front face leads into the table: one huge mask, dropped.
+        let s = segment(&d, None, &k, None, &[centre], &cfg).unwrap();
+        assert_eq!(s.masks[0].verdict, Verdict::TooLarge);
+        // With it, the mask is the cube (up to the 5 mm band along the contact edge).
+        let s = segment(&d, None, &k, Some(&plane), &[centre], &cfg).unwrap();
+        let m = &s.masks[0];
+        assert_eq!(
+            m.verdict,
+            Verdict::Kept,
+            "{} px, confidence {}",
+            m.pixels,
+            m.confidence
+        );
+        let mask = m.mask.as_ref().unwrap();
+        let wrong = mask.data.iter().zip(&truth).filter(|(a, b)| a != b).count();
+        assert!(
+            mask.data.iter().zip(&truth).all(|(&a, &b)| !a || b),
+            "mask leaves the cube"
+        );
+        assert!(wrong * 10 < truth_px, "{wrong} of {truth_px} pixels differ");
+        // The contact edge does not separate, the rest of the outline does.
+        assert!(
+            m.confidence > 0.5 && m.confidence < 0.95,
+            "{}",
+            m.confidence
+        );
+        // A prompt on the table: the on-plane pixels, bounded by the image and the cube.
+        let s = segment(&d, None, &k, Some(&plane), &[[5.0, 55.0]], &cfg).unwrap();
+        assert_eq!(s.masks[0].verdict, Verdict::TooLarge);
+        assert!(s.masks[0].confidence < 0.1, "{}", s.masks[0].confidence);
+    }
+
+    #[test]
+    fn prompts_outside_or_without_depth_are_recorded() {
+        let mut d = box_on_plane();
+        // A 7×7 hole at the prompt (40, 27): radius 2 finds nothing.
+        for v in 24..31 {
+            for u in 37..44 {
+                d.mm[v * W as usize + u] = 0;
+            }
+        }
+        let cfg = PromptedSegmentationConfig::default();
+        let prompts = [
+            [-1.0, 5.0],
+            [79.6, 5.0],
+            [f64::NAN, 3.0],
+            [40.0, 27.0],
+            [36.0, 27.0],
+        ];
+        let s = segment(&d, None, &cam(), None, &prompts, &cfg).unwrap();
+        let v: Vec<_> = s.masks.iter().map(|m| m.verdict).collect();
+        assert_eq!(
+            v[..4],
+            [
+                Verdict::OutsideImage,
+                Verdict::OutsideImage,
+                Verdict::OutsideImage,
+                Verdict::NoDepth
+            ]
+        );
+        assert!(s.masks[..4]
+            .iter()
+            .all(|m| m.mask.is_none() && m.seed.is_none()));
+        // (36, 27) has depth itself.
+        assert_eq!(s.masks[4].seed, Some([36, 27]));
+        // The hole's edges count as separating, the box still is kept.
+        assert_eq!(s.masks[4].verdict, Verdict::Kept);
+        // Seed search: (38, 27) lies in the hole; the nearest pixel with depth is (36, 27).
+        let s = segment(&d, None, &cam(), None, &[[38.0, 27.0]], &cfg).unwrap();
+        assert_eq!(s.masks[0].seed, Some([36, 27]));
+    }
+
+    #[test]
+    fn bad_input_and_all_zero_depth() {
+        let cfg = PromptedSegmentationConfig::default();
+        let zero = DepthImage {
+            width: W,
+            height: H,
+            mm: vec![0; (W * H) as usize],
+        };
+        let s = segment(&zero, None, &cam(), None, &[[10.0, 10.0]], &cfg).unwrap();
+        assert_eq!(s.masks[0].verdict, Verdict::NoDepth);
+        let empty = DepthImage {
+            width: 0,
+            height: 0,
+            mm: vec![],
+        };
+        let s = segment(&empty, None, &cam(), None, &[[0.0, 0.0]], &cfg).unwrap();
+        assert_eq!(s.masks[0].verdict, Verdict::OutsideImage);
+        let short = DepthImage {
+            width: W,
+            height: H,
+            mm: vec![0; 5],
+        };
+        assert!(matches!(
+            segment(&short, None, &cam(), None, &[], &cfg),
+            Err(SegmentationError::BadBuffer { .. })
+        ));
+        let colour = PromptedSegmentationConfig {
+            use_color: true,
+            ..cfg.clone()
+        };
+        assert_eq!(
+            segment(&zero, None, &cam(), None, &[], &colour),
+            Err(SegmentationError::MissingRgb)
+        );
+        let rgb = RgbImage {
+            width: 3,
+            height: 3,
+            data: vec![[0; 3]; 9],
+        };
+        assert!(matches!(
+            segment(&zero, Some(&rgb), &cam(), None, &[], &cfg),
+            Err(SegmentationError::SizeMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn colour_continuity_splits_touching_surfaces() {
+        // A flat depth (no step anywhere) with a red square: only colour can separate it.
+        let d = DepthImage {
+            width: W,
+            height: H,
+            mm: vec![1000; (W * H) as usize],
+        };
+        let inside = |u: u32, v: u32| (10..20).contains(&u) && (10..20).contains(&v);
+        let rgb = RgbImage {
+            width: W,
+            height: H,
+            data: (0..H)
+                .flat_map(|v| (0..W).map(move |u| (u, v)))
+                .map(|(u, v)| {
+                    if inside(u, v) {
+                        [200, 20, 20]
+                    } else {
+                        [120; 3]
+                    }
+                })
+                .collect(),
+        };
+        let cfg = PromptedSegmentationConfig {
+            use_color: true,
+            ..Default::default()
+        };
+        let s = segment(&d, Some(&rgb), &cam(), None, &[[15.0, 15.0]], &cfg).unwrap();
+        assert_eq!(s.masks[0].pixels, 100);
+        // Colour alone is not depth separation: confidence 0, dropped.
+        assert_eq!(s.masks[0].confidence, 0.0);
+        assert_eq!(s.masks[0].verdict, Verdict::LowConfidence);
+    }
+
+    #[test]
+    fn plane_from_base_frame() {
+        // Base: table z = 0.7 (normal +z, d = −0.7). Camera 1.7 m above the base origin looking
+        // straight down (optical z = −base z, optical x = base x, optical y = −base y).
+        let pose =
+            guider_core::vision::pose_from_ros([0.0, 0.0, 1.7], [1.0, 0.0, 0.0, 0.0]).unwrap();
+        let pl = SupportPlane::from_base([0.0, 0.0, 1.0], -0.7, &pose).unwrap();
+        // In the camera frame the table is z_c = 1.0 with normal −z_c: −z + 1 = 0.
+        assert!(
+            (pl.normal[2] + 1.0).abs() < 1e-12 && (pl.offset - 1.0).abs() < 1e-12,
+            "{pl:?}"
+        );
+        assert!((pl.distance([0.0, 0.0, 0.9]) - 0.1).abs() < 1e-12);
+        assert!(SupportPlane::new([0.0, 0.0, 1.0], 0.0).is_err());
+        assert!(SupportPlane::new([0.0, 0.0, 0.0], 1.0).is_err());
+    }
+
+    #[test]
+    fn config_ranges() {
+        let cfg = PromptedSegmentationConfig::default();
+        assert!(cfg.validate().is_ok());
+        let bad = PromptedSegmentationConfig {
+            connectivity: 6,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "connectivity");
+        let bad = PromptedSegmentationConfig {
+            tau_conf: f64::NAN,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "tau_conf");
+        let t: toml::Table = toml::from_str("tau_conf = 0.5\nuse_color = true").unwrap();
+        let p: PromptedSegmentationConfig = guider_core::params::parse(&t).unwrap();
+        assert!(p.use_color && p.tau_conf == 0.5 && p.max_area_fraction == 0.25);
+        let keys: Vec<_> = PARAMS.iter().map(|p| p.key).collect();
+        assert_eq!(
+            keys,
+            [
+                "max_area_fraction",
+                "tau_conf",
+                "step_abs",
+                "step_rel",
+                "connectivity",
+                "edge_jump_abs",
+                "edge_jump_rel",
+                "missing_is_edge",
+                "use_color",
+                "color_step",
+                "plane_tol",
+                "seed_radius"
+            ]
+        );
+    }
+}

@@ -1,1 +1,247 @@
-//! placeholder: being written
+//! `manip.saliency_fusion`: the 2D fusion of the saliency mask B and the instance mask F (paper
+//! §"2D Saliency Fusion"): `P(u, v) = 0` if neither mask is active, 0.6 when exactly one is, and
+//! 0.9 when both agree, with a depth buffer (z-buffer) of the salient pixels stored alongside P.
+//!
+//! The z-buffer holds the depth in metres of every pixel with `P > 0` and a depth reading, and 0
+//! everywhere else (not salient, or no reading): 0 means "no depth", as in the depth images
+//! (and `guider_core::perception::PixelField::zbuffer`).
+
+use guider_core::vision::{DepthImage, FloatMap, Mask};
+use guider_core::{ParamError, ParamSpec, Range};
+use serde::Deserialize;
+
+/// Parameters of `manip.saliency_fusion`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SaliencyFusionConfig {
+    /// P where exactly one of B and F is active; unit 1; default 0.6; range (0, 1].
+    pub p_one: f64,
+    /// P where both B and F are active; unit 1; default 0.9; range (0, 1], ≥ `p_one`.
+    pub p_both: f64,
+}
+
+impl Default for SaliencyFusionConfig {
+    fn default() -> Self {
+        Self {
+            p_one: 0.6,
+            p_both: 0.9,
+        }
+    }
+}
+
+impl SaliencyFusionConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::UNIT_OPEN_CLOSED.check("p_one", self.p_one)?;
+        Range::UNIT_OPEN_CLOSED.check("p_both", self.p_both)?;
+        if self.p_both < self.p_one {
+            return Err(ParamError::new(
+                "p_both",
+                format!(
+                    "{} is below p_one = {}: agreement of both cues must weigh at least as much as one",
+                    self.p_both, self.p_one
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The parameters of `manip.saliency_fusion`, in the order of [`SaliencyFusionConfig`].
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "p_one",
+        symbol: "-",
+        unit: "1",
+        default: "0.6",
+        range: "(0, 1]",
+        doc: "fused saliency where exactly one of B and F is active",
+    },
+    ParamSpec {
+        key: "p_both",
+        symbol: "-",
+        unit: "1",
+        default: "0.9",
+        range: "(0, 1], >= p_one",
+        doc: "fused saliency where B and F agree",
+    },
+];
+
+/// The fused map and its z-buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FusedSaliency {
+    /// P ∈ {0, p_one, p_both}.
+    pub p: FloatMap,
+    /// Depth (m) where `P > 0` and depth is valid, 0 elsewhere.
+    pub z: FloatMap,
+}
+
+/// Inputs of different sizes.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{what} is {got:?} but B is {expected:?} (width, height), or a buffer has the wrong length"
+)]
+pub struct FusionError {
+    /// Which input.
+    pub what: &'static str,
+    /// Its size.
+    pub got: (u32, u32),
+    /// The size of B.
+    pub expected: (u32, u32),
+}
+
+/// Fuses B and F and stores the z-buffer.
+///
+/// # Arguments
+/// * `b` — the thresholded saliency mask B.
+/// * `f` — the merged instance mask F.
+/// * `depth` — the depth image (mm, 0 = no reading).
+pub fn fuse(
+    b: &Mask,
+    f: &Mask,
+    depth: &DepthImage,
+    cfg: &SaliencyFusionConfig,
+) -> Result<FusedSaliency, FusionError> {
+    let (w, h) = (b.width, b.height);
+    let n = w as usize * h as usize;
+    let check = |what, got: (u32, u32), len: usize| {
+        if got != (w, h) || len != n {
+            Err(FusionError {
+                what,
+                got,
+                expected: (w, h),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    check("B", (w, h), b.data.len())?;
+    check("F", (f.width, f.height), f.data.len())?;
+    check("depth", (depth.width, depth.height), depth.mm.len())?;
+    let (one, both) = (cfg.p_one as f32, cfg.p_both as f32);
+    let p: Vec<f32> = b
+        .data
+        .iter()
+        .zip(&f.data)
+        .map(|(&bb, &ff)| match (bb, ff) {
+            (true, true) => both,
+            (false, false) => 0.0,
+            _ => one,
+        })
+        .collect();
+    let z = p
+        .iter()
+        .zip(&depth.mm)
+        .map(|(&pv, &d)| {
+            if pv > 0.0 && d > 0 {
+                (d as f64 / 1000.0) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok(FusedSaliency {
+        p: FloatMap {
+            width: w,
+            height: h,
+            data: p,
+        },
+        z: FloatMap {
+            width: w,
+            height: h,
+            data: z,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mask(bits: &[u8]) -> Mask {
+        Mask {
+            width: 3,
+            height: 2,
+            data: bits.iter().map(|&b| b == 1).collect(),
+        }
+    }
+
+    #[test]
+    fn fusion_by_hand() {
+        // Pixels:     0     1     2     3     4     5
+        // B:          1     1     0     0     1     0
+        // F:          1     0     1     0     1     1
+        // depth mm: 800  1200   950  1000     0   700
+        // P:        0.9   0.6   0.6   0     0.9   0.6
+        // z (m):    0.8   1.2  0.95     0     0   0.7   (pixel 3 not salient, 4 no reading)
+        let b = mask(&[1, 1, 0, 0, 1, 0]);
+        let f = mask(&[1, 0, 1, 0, 1, 1]);
+        let depth = DepthImage {
+            width: 3,
+            height: 2,
+            mm: vec![800, 1200, 950, 1000, 0, 700],
+        };
+        let out = fuse(&b, &f, &depth, &SaliencyFusionConfig::default()).unwrap();
+        assert_eq!(out.p.data, vec![0.9, 0.6, 0.6, 0.0, 0.9, 0.6]);
+        assert_eq!(out.z.data, vec![0.8, 1.2, 0.95, 0.0, 0.0, 0.7]);
+        // Other weights.
+        let cfg = SaliencyFusionConfig {
+            p_one: 0.5,
+            p_both: 1.0,
+        };
+        let out = fuse(&b, &f, &depth, &cfg).unwrap();
+        assert_eq!(out.p.data, vec![1.0, 0.5, 0.5, 0.0, 1.0, 0.5]);
+    }
+
+    #[test]
+    fn sizes_must_agree() {
+        let b = mask(&[0; 6]);
+        let f = Mask::empty(2, 3);
+        let depth = DepthImage {
+            width: 3,
+            height: 2,
+            mm: vec![0; 6],
+        };
+        let e = fuse(&b, &f, &depth, &SaliencyFusionConfig::default()).unwrap_err();
+        assert_eq!(e.what, "F");
+        let short = DepthImage {
+            width: 3,
+            height: 2,
+            mm: vec![0; 5],
+        };
+        let e = fuse(&b, &b, &short, &SaliencyFusionConfig::default()).unwrap_err();
+        assert_eq!(e.what, "depth");
+        // Empty images are fine: empty outputs.
+        let e0 = Mask::empty(0, 0);
+        let d0 = DepthImage {
+            width: 0,
+            height: 0,
+            mm: vec![],
+        };
+        let out = fuse(&e0, &e0, &d0, &SaliencyFusionConfig::default()).unwrap();
+        assert!(out.p.data.is_empty() && out.z.data.is_empty());
+    }
+
+    #[test]
+    fn config_ranges() {
+        let cfg = SaliencyFusionConfig::default();
+        assert!(cfg.validate().is_ok());
+        let bad = SaliencyFusionConfig {
+            p_both: 0.5,
+            ..cfg.clone()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "p_both");
+        let bad = SaliencyFusionConfig {
+            p_one: f64::NAN,
+            ..cfg
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "p_one");
+        let t: toml::Table = toml::from_str("p_one = 0.5").unwrap();
+        let p: SaliencyFusionConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!((p.p_one, p.p_both), (0.5, 0.9));
+        assert_eq!(
+            PARAMS.iter().map(|p| p.key).collect::<Vec<_>>(),
+            ["p_one", "p_both"]
+        );
+    }
+}

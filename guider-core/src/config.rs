@@ -751,7 +751,12 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 let rel = Path::new(s.as_str());
                 if rel.is_relative() {
                     let origin = cx.at(&format!("{key}.{}", p.key)).file;
-                    *s = origin.parent().unwrap_or(Path::new("")).join(rel).to_string_lossy().into_owned();
+                    *s = origin
+                        .parent()
+                        .unwrap_or(Path::new(""))
+                        .join(rel)
+                        .to_string_lossy()
+                        .into_owned();
                 }
             }
         }

@@ -57,7 +57,11 @@ impl Streams {
         if let Some(i) = tcp.windows(2).position(|w| w[1].t_ns < w[0].t_ns) {
             return Err(format!("TCP sample {} goes back in time", i + 1));
         }
-        Ok(Self { odom, tcp, snapshots: Vec::new() })
+        Ok(Self {
+            odom,
+            tcp,
+            snapshots: Vec::new(),
+        })
     }
     /// Adds RGB-D snapshots, which must be in non-decreasing time order.
     pub fn with_snapshots(mut self, snapshots: Vec<SnapshotRef>) -> Result<Self, String> {

@@ -51,6 +51,8 @@ pub struct PointCloud {
     pub centroids: Vec<[f64; 3]>,
     /// The removed support plane, once fitted.
     pub plane: Option<PlaneInfo>,
+    /// Why the cloud is empty or partial (e.g. "no plane found"), for the command to report.
+    pub warnings: Vec<String>,
 }
 
 /// A continuous saliency map S in [0, 1] and its thresholded mask B.

@@ -162,7 +162,10 @@ impl<'a> Inputs<'a> {
         }
     }
     /// Every feasibility result wired into a many-port, in wiring order.
-    pub fn feasibility(&self, name: &str) -> Result<Vec<&crate::perception::Feasibility>, StageError> {
+    pub fn feasibility(
+        &self,
+        name: &str,
+    ) -> Result<Vec<&crate::perception::Feasibility>, StageError> {
         self.port(name)?
             .iter()
             .map(|h| match h.output() {

@@ -14,14 +14,20 @@ pub type Pose = Isometry3<f64>;
 /// A pose from ROS-order components (`rotation` is `[qx, qy, qz, qw]`). The quaternion must be
 /// finite and of unit norm within 1e-3 (it is then normalised).
 pub fn pose_from_ros(translation: [f64; 3], rotation: [f64; 4]) -> Result<Pose, String> {
-    if !translation.iter().chain(rotation.iter()).all(|v| v.is_finite()) {
+    if !translation
+        .iter()
+        .chain(rotation.iter())
+        .all(|v| v.is_finite())
+    {
         return Err("translation and rotation must be finite".into());
     }
     let [x, y, z, w] = rotation;
     let q = Quaternion::new(w, x, y, z);
     let n = q.norm();
     if (n - 1.0).abs() > 1e-3 {
-        return Err(format!("rotation [qx, qy, qz, qw] must be a unit quaternion, its norm is {n}"));
+        return Err(format!(
+            "rotation [qx, qy, qz, qw] must be a unit quaternion, its norm is {n}"
+        ));
     }
     Ok(Isometry3::from_parts(
         Translation3::new(translation[0], translation[1], translation[2]),
@@ -58,7 +64,12 @@ impl Intrinsics {
     /// `None` for points at or behind the camera.
     #[inline]
     pub fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        (p[2] > 0.0).then(|| [self.fx * p[0] / p[2] + self.cx, self.fy * p[1] / p[2] + self.cy])
+        (p[2] > 0.0).then(|| {
+            [
+                self.fx * p[0] / p[2] + self.cx,
+                self.fy * p[1] / p[2] + self.cy,
+            ]
+        })
     }
 
     /// Number of pixels.
@@ -112,7 +123,11 @@ pub struct FloatMap {
 impl FloatMap {
     /// A map filled with `v`.
     pub fn filled(width: u32, height: u32, v: f32) -> Self {
-        Self { width, height, data: vec![v; width as usize * height as usize] }
+        Self {
+            width,
+            height,
+            data: vec![v; width as usize * height as usize],
+        }
     }
 }
 
@@ -130,7 +145,11 @@ pub struct Mask {
 impl Mask {
     /// An all-false mask.
     pub fn empty(width: u32, height: u32) -> Self {
-        Self { width, height, data: vec![false; width as usize * height as usize] }
+        Self {
+            width,
+            height,
+            data: vec![false; width as usize * height as usize],
+        }
     }
     /// Number of set pixels.
     pub fn count(&self) -> usize {
@@ -139,7 +158,11 @@ impl Mask {
     /// Whether (u, v) is set (false outside the image).
     #[inline]
     pub fn get(&self, u: i64, v: i64) -> bool {
-        u >= 0 && v >= 0 && u < self.width as i64 && v < self.height as i64 && self.data[v as usize * self.width as usize + u as usize]
+        u >= 0
+            && v >= 0
+            && u < self.width as i64
+            && v < self.height as i64
+            && self.data[v as usize * self.width as usize + u as usize]
     }
 }
 
@@ -156,7 +179,14 @@ mod tests {
 
     #[test]
     fn reprojection_inverts_projection() {
-        let k = Intrinsics { width: 640, height: 480, fx: 615.0, fy: 615.0, cx: 320.0, cy: 240.0 };
+        let k = Intrinsics {
+            width: 640,
+            height: 480,
+            fx: 615.0,
+            fy: 615.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
         let p = k.reproject(400.0, 100.0, 0.8);
         assert!((p[0] - 80.0 * 0.8 / 615.0).abs() < 1e-12);
         let uv = k.project(p).unwrap();
@@ -170,7 +200,10 @@ mod tests {
         let s = 0.5f64;
         let pose = pose_from_ros([1.0, 0.0, 0.5], [-s, s, -s, s]).unwrap();
         let p = transform(&pose, [0.0, 0.0, 2.0]);
-        assert!((p[0] - 3.0).abs() < 1e-12 && p[1].abs() < 1e-12 && (p[2] - 0.5).abs() < 1e-12, "{p:?}");
+        assert!(
+            (p[0] - 3.0).abs() < 1e-12 && p[1].abs() < 1e-12 && (p[2] - 0.5).abs() < 1e-12,
+            "{p:?}"
+        );
         let p = transform(&pose, [1.0, 0.0, 0.0]);
         assert!((p[1] + 1.0).abs() < 1e-12, "{p:?}");
         assert!(pose_from_ros([0.0; 3], [0.0, 0.0, 0.0, 2.0]).is_err());
