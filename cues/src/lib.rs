@@ -10,6 +10,7 @@ pub mod candidates;
 pub mod cluster_dbscan;
 pub mod cluster_hdbscan;
 pub mod depth_cloud;
+pub mod feasibility_stage;
 pub mod hdbscan_boruvka;
 pub mod min_area_rect;
 pub mod morph_feasibility;

@@ -294,6 +294,73 @@ pub fn cascade(
     Ok(CascadeOutput { stages, p_star })
 }
 
+/// `perc.pixel_cascade`: centre bias, feasibility-mask multiplication (for the checks the tool
+/// lists), depth weighting and the floor.
+struct CascadeStage {
+    cfg: PixelCascadeConfig,
+    tool: crate::tool::Tool,
+    out: Option<guider_core::perception::PixelField>,
+}
+
+impl guider_core::Cue for CascadeStage {
+    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let fused = ctx.inputs.pixels("fused")?;
+        let feas = ctx.inputs.feasibility("feasibility")?;
+        let masks: Vec<(&str, &Mask)> = feas
+            .iter()
+            .filter(|f| self.tool.applies(&f.check))
+            .flat_map(|f| f.masks.iter().map(|(n, m)| (n.as_str(), m)))
+            .collect();
+        let o = cascade(&fused.p, &fused.zbuffer, &snap.intrinsics, &masks, &self.cfg)
+            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let mut stages = vec![("fused".to_string(), fused.p.clone())];
+        stages.extend(o.stages);
+        self.out = Some(guider_core::perception::PixelField { p: o.p_star, zbuffer: fused.zbuffer.clone(), stages });
+        Ok(())
+    }
+    fn evidence(&self) -> guider_core::Output<'_> {
+        match &self.out {
+            Some(s) => guider_core::Output::Pixels(s),
+            None => guider_core::Output::Deferred,
+        }
+    }
+}
+
+/// The stage's parameters: the tool file, then the cascade's own.
+const STAGE_PARAMS: &[ParamSpec] = &[crate::feasibility_stage::TOOL_PARAM, PARAMS_0, PARAMS_1, PARAMS_2, PARAMS_3, PARAMS_4, PARAMS_5, PARAMS_6, PARAMS_7];
+const PARAMS_0: ParamSpec = PARAMS[0];
+const PARAMS_1: ParamSpec = PARAMS[1];
+const PARAMS_2: ParamSpec = PARAMS[2];
+const PARAMS_3: ParamSpec = PARAMS[3];
+const PARAMS_4: ParamSpec = PARAMS[4];
+const PARAMS_5: ParamSpec = PARAMS[5];
+const PARAMS_6: ParamSpec = PARAMS[6];
+const PARAMS_7: ParamSpec = PARAMS[7];
+
+fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
+    let (tool, rest) = crate::feasibility_stage::take_tool(t)?;
+    let cfg: PixelCascadeConfig = guider_core::params::parse(&rest)?;
+    cfg.validate()?;
+    Ok(guider_core::Stage::Cue(Box::new(CascadeStage { cfg, tool, out: None })))
+}
+
+guider_core::inventory::submit! {
+    guider_core::PluginSpec {
+        name: "perc.pixel_cascade",
+        description: "Pixel-level cascade: centre bias (σ_c), λ_in/λ_out per feasibility mask, depth weighting where P > 0.3, floor ε",
+        paper: "Object-level saliency fusion: pixel level cascade (i)-(iv)",
+        params: STAGE_PARAMS,
+        inputs: &[
+            guider_core::PortSpec { name: "fused", kind: guider_core::PortKind::Pixels, many: false, doc: "the fused 0 / 0.6 / 0.9 map P⁽⁰⁾ with its z-buffer" },
+            guider_core::PortSpec { name: "feasibility", kind: guider_core::PortKind::Feasibility, many: true, doc: "feasibility checks whose masks multiply P (those the tool lists)" },
+        ],
+        output: guider_core::PortKind::Pixels,
+        build,
+        module: module_path!(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

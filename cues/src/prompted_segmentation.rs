@@ -593,6 +593,67 @@ pub fn segment(
     Ok(Segmentation { masks, f })
 }
 
+/// `perc.prompted_segmentation`: one mask and confidence per projected cluster centroid, filtered
+/// and OR-merged into F.
+struct SegmentationStage {
+    cfg: PromptedSegmentationConfig,
+    out: Option<guider_core::perception::Instances>,
+}
+
+impl guider_core::Cue for SegmentationStage {
+    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let clusters = ctx.inputs.cloud("clusters")?;
+        let to_cam = snap.pose.inverse();
+        let prompts: Vec<[f64; 2]> = clusters
+            .centroids
+            .iter()
+            .filter_map(|&c| snap.intrinsics.project(guider_core::vision::transform(&to_cam, c)))
+            .collect();
+        let plane = clusters.plane.and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());
+        let seg = segment(&snap.depth, Some(&snap.rgb), &snap.intrinsics, plane.as_ref(), &prompts, &self.cfg)
+            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let (w, h) = (snap.depth.width, snap.depth.height);
+        let masks = seg
+            .masks
+            .into_iter()
+            .map(|m| guider_core::perception::Instance {
+                kept: m.verdict == Verdict::Kept,
+                mask: m.mask.unwrap_or_else(|| Mask::empty(w, h)),
+                confidence: m.confidence,
+                prompt: Some(m.prompt),
+            })
+            .collect();
+        self.out = Some(guider_core::perception::Instances { prompts, masks, merged: seg.f });
+        Ok(())
+    }
+    fn evidence(&self) -> guider_core::Output<'_> {
+        match &self.out {
+            Some(s) => guider_core::Output::Instances(s),
+            None => guider_core::Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
+    let cfg: PromptedSegmentationConfig = guider_core::params::parse(t)?;
+    cfg.validate()?;
+    Ok(guider_core::Stage::Cue(Box::new(SegmentationStage { cfg, out: None })))
+}
+
+guider_core::inventory::submit! {
+    guider_core::PluginSpec {
+        name: "perc.prompted_segmentation",
+        description: "Classical prompted instance segmentation: depth-continuous region growing from each projected centroid; area and confidence filters; OR-merge F",
+        paper: "Saliency from FastSAM (stand-in with the same contract: one mask and confidence per prompt, > 25 % and τ_conf = 0.4 filters, F = OR)",
+        params: PARAMS,
+        inputs: &[guider_core::PortSpec { name: "clusters", kind: guider_core::PortKind::Cloud, many: false, doc: "clustered object cloud with centroids (and the table plane)" }],
+        output: guider_core::PortKind::Instances,
+        build,
+        module: module_path!(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

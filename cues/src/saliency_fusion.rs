@@ -154,6 +154,51 @@ pub fn fuse(
     })
 }
 
+/// `perc.saliency_fusion`: P = 0 / 0.6 / 0.9 by how many of B and F agree, with the z-buffer.
+struct FusionStage {
+    cfg: SaliencyFusionConfig,
+    out: Option<guider_core::perception::PixelField>,
+}
+
+impl guider_core::Cue for FusionStage {
+    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let s = ctx.inputs.saliency("saliency")?;
+        let ins = ctx.inputs.instances("instances")?;
+        let f = fuse(&s.b, &ins.merged, &snap.depth, &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        self.out = Some(guider_core::perception::PixelField { p: f.p, zbuffer: f.z, stages: Vec::new() });
+        Ok(())
+    }
+    fn evidence(&self) -> guider_core::Output<'_> {
+        match &self.out {
+            Some(s) => guider_core::Output::Pixels(s),
+            None => guider_core::Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
+    let cfg: SaliencyFusionConfig = guider_core::params::parse(t)?;
+    cfg.validate()?;
+    Ok(guider_core::Stage::Cue(Box::new(FusionStage { cfg, out: None })))
+}
+
+guider_core::inventory::submit! {
+    guider_core::PluginSpec {
+        name: "perc.saliency_fusion",
+        description: "2D saliency fusion: P = 0, 0.6 or 0.9 by how many of B and F are active, plus the z-buffer of salient pixels",
+        paper: "2D Saliency Fusion",
+        params: PARAMS,
+        inputs: &[
+            guider_core::PortSpec { name: "saliency", kind: guider_core::PortKind::Saliency, many: false, doc: "saliency S and its mask B" },
+            guider_core::PortSpec { name: "instances", kind: guider_core::PortKind::Instances, many: false, doc: "instance masks and their merge F" },
+        ],
+        output: guider_core::PortKind::Pixels,
+        build,
+        module: module_path!(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -387,6 +387,46 @@ pub fn saliency(
     Ok(SaliencyOutput { s, b })
 }
 
+/// `perc.saliency_ft`: the classical saliency cue S and B of the snapshot's RGB frame.
+struct SaliencyStage {
+    cfg: SpectralSaliencyConfig,
+    out: Option<guider_core::perception::SaliencyMap>,
+}
+
+impl guider_core::Cue for SaliencyStage {
+    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let o = saliency(&snap.rgb, Some(&snap.depth), &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        self.out = Some(guider_core::perception::SaliencyMap { s: o.s, b: o.b });
+        Ok(())
+    }
+    fn evidence(&self) -> guider_core::Output<'_> {
+        match &self.out {
+            Some(s) => guider_core::Output::Saliency(s),
+            None => guider_core::Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
+    let cfg: SpectralSaliencyConfig = guider_core::params::parse(t)?;
+    cfg.validate()?;
+    Ok(guider_core::Stage::Cue(Box::new(SaliencyStage { cfg, out: None })))
+}
+
+guider_core::inventory::submit! {
+    guider_core::PluginSpec {
+        name: "perc.saliency_ft",
+        description: "Classical saliency S (frequency-tuned, Achanta et al. 2009), stretched and thresholded at τ into B",
+        paper: "Saliency with U²-Net (stand-in with the same contract: S in [0, 1], min-max stretch with ε, B = S > τ)",
+        params: PARAMS,
+        inputs: &[],
+        output: guider_core::PortKind::Saliency,
+        build,
+        module: module_path!(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

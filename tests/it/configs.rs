@@ -24,7 +24,12 @@ fn every_shipped_config_loads() {
     files.sort();
     assert!(files.len() >= 4);
     for f in files {
-        if let Err(e) = load_plan(Some(&f)) {
+        // Tool files describe hardware and have their own loader; the rest are pipelines.
+        if f.parent().is_some_and(|p| p.ends_with("tools")) {
+            guider_cues::tool::Tool::load(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if f.file_name().is_some_and(|n| n == "scan.toml") {
+            guider::scan::load_scan_config(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if let Err(e) = load_plan(Some(&f)) {
             panic!("{}: {e}", f.display());
         }
     }
