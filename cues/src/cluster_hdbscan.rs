@@ -1,1 +1,508 @@
-//! placeholder: being written
+//! HDBSCAN clustering of the object points (paper §"Plane Removal and Clustering", paragraph
+//! "HDBSCAN clustering \cite{mcinnes2017accelerated}"): the features
+//! `f_i = [x_i, y_i, z_i, αn_x, αn_y, αn_z]` (α = 0.1, computed upstream) are clustered with
+//! `min_cluster_size = 15` into {C_k}, and each cluster gives the centroid
+//! `c_k = (1/|C_k|) Σ_{p ∈ C_k} p` of its xyz points, the prompt for the instance segmentation.
+//!
+//! Two interchangeable back ends, selected by `algorithm`:
+//! - `"boruvka"` (default): the accelerated algorithm the paper cites (McInnes & Healy 2017),
+//!   written in [`crate::hdbscan_boruvka`]: kd-tree core distances and a Borůvka minimum spanning
+//!   tree, O(n log n) per round;
+//! - `"prim"`: the `hdbscan` crate 0.12 (`Hdbscan::cluster`), whose Prim minimum spanning tree is
+//!   O(n²); kept as the reference implementation.
+//!
+//! Both use `min_samples = min_cluster_size` unless `min_samples` is set (the Python `hdbscan`
+//! package's default), the Euclidean metric, excess-of-mass selection and
+//! `allow_single_cluster = false`. Cluster ids are renumbered `0..n` in the order of each cluster's
+//! smallest point index, so both back ends (and any run) number the same clusters alike.
+
+use guider_core::{ParamError, ParamSpec, Range};
+use serde::Deserialize;
+
+use crate::hdbscan_boruvka::{self, Feature};
+
+/// Which HDBSCAN implementation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HdbscanAlgorithm {
+    /// Borůvka minimum spanning tree over a kd-tree (McInnes & Healy 2017), this crate.
+    Boruvka,
+    /// The `hdbscan` crate's reference implementation (Prim, O(n²)).
+    Prim,
+}
+
+/// Parameters of the HDBSCAN clustering stage.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HdbscanConfig {
+    /// `min_cluster_size`: smallest cluster kept; points; default 15; range [2, inf).
+    pub min_cluster_size: usize,
+    /// `min_samples` (k of the core distance, the point itself counted); points; default: omitted
+    /// (= `min_cluster_size`); range [1, inf). In TOML, omit the key or give an integer.
+    pub min_samples: Option<usize>,
+    /// Implementation: `"boruvka"` (accelerated, default) or `"prim"` (the `hdbscan` crate).
+    pub algorithm: HdbscanAlgorithm,
+}
+
+impl Default for HdbscanConfig {
+    fn default() -> Self {
+        Self {
+            min_cluster_size: 15,
+            min_samples: None,
+            algorithm: HdbscanAlgorithm::Boruvka,
+        }
+    }
+}
+
+/// Every key of [`HdbscanConfig`].
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        key: "min_cluster_size",
+        symbol: "min_cluster_size",
+        unit: "points",
+        default: "15",
+        range: "[2, inf)",
+        doc: "smallest cluster HDBSCAN keeps",
+    },
+    ParamSpec {
+        key: "min_samples",
+        symbol: "min_samples",
+        unit: "points",
+        default: "(omitted: = min_cluster_size)",
+        range: "[1, inf)",
+        doc: "k of the core distance (k-th nearest neighbour, the point itself counted)",
+    },
+    ParamSpec {
+        key: "algorithm",
+        symbol: "-",
+        unit: "-",
+        default: "\"boruvka\"",
+        range: "\"boruvka\" | \"prim\"",
+        doc: "Borůvka MST over a kd-tree (accelerated HDBSCAN), or the hdbscan crate's Prim (reference)",
+    },
+];
+
+impl HdbscanConfig {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        Range::new(2.0, true, f64::INFINITY, false)
+            .check("min_cluster_size", self.min_cluster_size as f64)?;
+        if let Some(k) = self.min_samples {
+            Range::new(1.0, true, f64::INFINITY, false).check("min_samples", k as f64)?;
+        }
+        Ok(())
+    }
+
+    /// The core-distance k in use: `min_samples`, or `min_cluster_size` when omitted.
+    pub fn effective_min_samples(&self) -> usize {
+        self.min_samples.unwrap_or(self.min_cluster_size)
+    }
+}
+
+/// Clusters of the object points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clustering {
+    /// Cluster id per point, `0..centroids.len()`, or −1 for noise. Ids follow each cluster's
+    /// smallest point index.
+    pub labels: Vec<i32>,
+    /// Mean xyz of each cluster's points (m), indexed by cluster id.
+    pub centroids: Vec<[f64; 3]>,
+}
+
+impl Clustering {
+    /// Renumbers `labels` (any non-negative ids, −1 noise) by smallest member index and computes
+    /// the centroids of `points`.
+    ///
+    /// # Example
+    /// ```
+    /// use guider_cues::cluster_hdbscan::Clustering;
+    /// let pts = [[0.0, 0.0, 1.0], [4.0, 0.0, 1.0], [2.0, 0.0, 1.0], [9.0, 9.0, 9.0]];
+    /// let c = Clustering::from_labels(&[7, 3, 7, -1], &pts);
+    /// assert_eq!(c.labels, vec![0, 1, 0, -1]);
+    /// assert_eq!(c.centroids, vec![[1.0, 0.0, 1.0], [4.0, 0.0, 1.0]]);
+    /// ```
+    pub fn from_labels(labels: &[i32], points: &[[f64; 3]]) -> Self {
+        let labels = relabel(labels);
+        let k = labels.iter().map(|&l| l + 1).max().unwrap_or(0).max(0) as usize;
+        let mut sum = vec![[0.0f64; 3]; k];
+        let mut count = vec![0usize; k];
+        for (l, p) in labels.iter().zip(points) {
+            if *l >= 0 {
+                let c = *l as usize;
+                for a in 0..3 {
+                    sum[c][a] += p[a];
+                }
+                count[c] += 1;
+            }
+        }
+        let centroids = sum
+            .iter()
+            .zip(&count)
+            .map(|(s, &n)| s.map(|v| v / n as f64))
+            .collect();
+        Self { labels, centroids }
+    }
+
+    /// Number of clusters.
+    pub fn n_clusters(&self) -> usize {
+        self.centroids.len()
+    }
+}
+
+/// Renumbers cluster ids `0..k` in order of first appearance (smallest point index); negative
+/// labels become −1.
+pub fn relabel(labels: &[i32]) -> Vec<i32> {
+    let mut map: Vec<(i32, i32)> = Vec::new(); // (old, new), sorted by old
+    let mut next = 0;
+    labels
+        .iter()
+        .map(|&l| {
+            if l < 0 {
+                return -1;
+            }
+            match map.binary_search_by_key(&l, |&(o, _)| o) {
+                Ok(i) => map[i].1,
+                Err(i) => {
+                    map.insert(i, (l, next));
+                    next += 1;
+                    next - 1
+                }
+            }
+        })
+        .collect()
+}
+
+/// Why clustering failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ClusterError {
+    /// A parameter is out of range.
+    #[error("{0}")]
+    Config(#[from] ParamError),
+    /// Features and points differ in number.
+    #[error("{features} feature vectors for {points} points; expected one per point")]
+    LengthMismatch {
+        /// Number of feature vectors.
+        features: usize,
+        /// Number of xyz points.
+        points: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("{what} {index} has a non-finite coordinate {value} on axis {axis}")]
+    NonFinite {
+        /// `"feature"` or `"point"`.
+        what: &'static str,
+        /// Index of the offending vector.
+        index: usize,
+        /// Axis of the offending coordinate.
+        axis: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Inconsistent arguments to the algorithm's building blocks.
+    #[error("invalid clustering input: {0}")]
+    InvalidInput(String),
+    /// The clustering library failed.
+    #[error("clustering library error: {0}")]
+    Backend(String),
+}
+
+/// Checks that every feature coordinate is finite.
+pub fn check_features(features: &[Feature]) -> Result<(), ClusterError> {
+    check_finite("feature", features)
+}
+
+fn check_finite<const D: usize>(what: &'static str, v: &[[f64; D]]) -> Result<(), ClusterError> {
+    for (index, p) in v.iter().enumerate() {
+        if let Some(axis) = p.iter().position(|x| !x.is_finite()) {
+            return Err(ClusterError::NonFinite {
+                what,
+                index,
+                axis,
+                value: p[axis],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the inputs shared by the clustering stages: one finite feature per finite point.
+pub fn check_input(features: &[Feature], points: &[[f64; 3]]) -> Result<(), ClusterError> {
+    if features.len() != points.len() {
+        return Err(ClusterError::LengthMismatch {
+            features: features.len(),
+            points: points.len(),
+        });
+    }
+    check_finite("feature", features)?;
+    check_finite("point", points)
+}
+
+/// Clusters the features with HDBSCAN and returns labels and xyz centroids.
+///
+/// Fewer points than `min_cluster_size` (or than `min_samples`) give zero clusters, every point
+/// noise.
+///
+/// # Arguments
+/// * `features` - `[x, y, z, αn_x, αn_y, αn_z]` per point.
+/// * `points` - the xyz of the same points (m), for the centroids.
+/// * `cfg` - the parameters.
+///
+/// # Errors
+/// Mismatched lengths, a non-finite coordinate, an invalid config, or a library failure.
+pub fn cluster(
+    features: &[Feature],
+    points: &[[f64; 3]],
+    cfg: &HdbscanConfig,
+) -> Result<Clustering, ClusterError> {
+    cfg.validate()?;
+    check_input(features, points)?;
+    let (mcs, k) = (cfg.min_cluster_size, cfg.effective_min_samples());
+    let n = features.len();
+    if n < mcs || n < k {
+        return Ok(Clustering::from_labels(&vec![-1; n], points));
+    }
+    let labels = match cfg.algorithm {
+        HdbscanAlgorithm::Boruvka => hdbscan_boruvka::hdbscan(features, mcs, k)?,
+        HdbscanAlgorithm::Prim => prim_labels(features, mcs, k)?,
+    };
+    Ok(Clustering::from_labels(&labels, points))
+}
+
+/// Labels from the `hdbscan` crate (requires `n ≥ max(mcs, k)`, checked by the caller).
+fn prim_labels(features: &[Feature], mcs: usize, k: usize) -> Result<Vec<i32>, ClusterError> {
+    let data: Vec<Vec<f64>> = features.iter().map(|f| f.to_vec()).collect();
+    let hp = hdbscan::HdbscanHyperParams::builder()
+        .min_cluster_size(mcs)
+        .min_samples(k)
+        .build();
+    hdbscan::Hdbscan::new(&data, hp)
+        .cluster()
+        .map_err(|e| ClusterError::Backend(e.to_string()))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::hdbscan_boruvka::tests::blobs;
+
+    /// Adjusted Rand index of two labelings (noise −1 counted as one more label).
+    pub(crate) fn ari(a: &[i32], b: &[i32]) -> f64 {
+        assert_eq!(a.len(), b.len());
+        let (ra, rb) = (relabel_with_noise(a), relabel_with_noise(b));
+        let (ka, kb) = (
+            ra.iter().max().map_or(0, |m| m + 1),
+            rb.iter().max().map_or(0, |m| m + 1),
+        );
+        let mut table = vec![vec![0u64; kb]; ka];
+        for (&x, &y) in ra.iter().zip(&rb) {
+            table[x][y] += 1;
+        }
+        let c2 = |m: u64| (m * m.saturating_sub(1) / 2) as f64;
+        let index: f64 = table.iter().flatten().map(|&m| c2(m)).sum();
+        let sa: f64 = table.iter().map(|r| c2(r.iter().sum())).sum();
+        let sb: f64 = (0..kb).map(|j| c2(table.iter().map(|r| r[j]).sum())).sum();
+        let n = c2(a.len() as u64);
+        let expected = sa * sb / n;
+        let max = 0.5 * (sa + sb);
+        if max == expected {
+            return if ra == rb { 1.0 } else { 0.0 };
+        }
+        (index - expected) / (max - expected)
+    }
+
+    fn relabel_with_noise(l: &[i32]) -> Vec<usize> {
+        relabel(
+            &l.iter()
+                .map(|&x| if x < 0 { i32::MAX } else { x })
+                .collect::<Vec<_>>(),
+        )
+        .iter()
+        .map(|&x| x as usize)
+        .collect()
+    }
+
+    fn xyz(f: &[Feature]) -> Vec<[f64; 3]> {
+        f.iter().map(|p| [p[0], p[1], p[2]]).collect()
+    }
+
+    fn with(algorithm: HdbscanAlgorithm) -> HdbscanConfig {
+        HdbscanConfig {
+            algorithm,
+            ..HdbscanConfig::default()
+        }
+    }
+
+    #[test]
+    fn ari_of_hand_cases() {
+        assert_eq!(ari(&[0, 0, 1, 1], &[5, 5, 2, 2]), 1.0);
+        // [0,0,1,1] vs [0,1,0,1]: index 0, sa = sb = 2, n = 6, expected 2/3, max 2
+        // → (0 − 2/3) / (2 − 2/3) = −0.5.
+        assert!((ari(&[0, 0, 1, 1], &[0, 1, 0, 1]) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn boruvka_equals_crate_on_blobs() {
+        // 5 blobs × 200 points plus 300 uniform noise points in 6-D.
+        for seed in [1, 2, 3] {
+            let f = blobs(seed, 5, 200, 300);
+            let p = xyz(&f);
+            let b = cluster(&f, &p, &with(HdbscanAlgorithm::Boruvka)).unwrap();
+            let c = cluster(&f, &p, &with(HdbscanAlgorithm::Prim)).unwrap();
+            assert_eq!(ari(&b.labels, &c.labels), 1.0, "seed {seed}");
+            assert_eq!(b, c, "seed {seed}");
+            assert!(
+                b.n_clusters() >= 5,
+                "seed {seed}: {} clusters",
+                b.n_clusters()
+            );
+            assert!(b.labels.iter().any(|&l| l < 0));
+        }
+    }
+
+    #[test]
+    fn boruvka_equals_crate_with_min_samples_and_small_n() {
+        // Below the crate's brute-force limit (250 points) and with min_samples ≠ mcs.
+        for (seed, ms) in [(4, Some(5)), (5, Some(1)), (6, Some(30)), (7, None)] {
+            let f = blobs(seed, 3, 60, 40);
+            let p = xyz(&f);
+            let mut cfg = with(HdbscanAlgorithm::Boruvka);
+            cfg.min_samples = ms;
+            let b = cluster(&f, &p, &cfg).unwrap();
+            cfg.algorithm = HdbscanAlgorithm::Prim;
+            let c = cluster(&f, &p, &cfg).unwrap();
+            assert_eq!(b, c, "seed {seed}, min_samples {ms:?}");
+        }
+    }
+
+    #[test]
+    fn raw_labels_equal_crate_numbering() {
+        // Without relabelling: the Borůvka labels use the crate's cluster numbering too.
+        let f = blobs(8, 4, 100, 100);
+        let data: Vec<Vec<f64>> = f.iter().map(|x| x.to_vec()).collect();
+        let hp = hdbscan::HdbscanHyperParams::builder()
+            .min_cluster_size(15)
+            .build();
+        let crate_labels = hdbscan::Hdbscan::new(&data, hp).cluster().unwrap();
+        assert_eq!(hdbscan_boruvka::hdbscan(&f, 15, 15).unwrap(), crate_labels);
+    }
+
+    #[test]
+    fn centroids_are_cluster_means() {
+        // Two tight groups of 20 points at x = 0 and x = 1 (features = xyz, normals 0):
+        // means (0.0095, 0, 0) and (1.0095, 0, 0) for offsets 0, 0.001, …, 0.019.
+        let mut f = Vec::new();
+        for g in 0..2 {
+            for i in 0..20 {
+                f.push([g as f64 + i as f64 * 0.001, 0.0, 0.0, 0.0, 0.0, 0.0]);
+            }
+        }
+        for algorithm in [HdbscanAlgorithm::Boruvka, HdbscanAlgorithm::Prim] {
+            let c = cluster(&f, &xyz(&f), &with(algorithm)).unwrap();
+            assert_eq!(c.n_clusters(), 2);
+            assert_eq!(&c.labels[..20], &[0; 20]);
+            assert_eq!(&c.labels[20..], &[1; 20]);
+            assert!((c.centroids[0][0] - 0.0095).abs() < 1e-12);
+            assert!((c.centroids[1][0] - 1.0095).abs() < 1e-12);
+            assert_eq!(c.centroids[0][1], 0.0);
+        }
+    }
+
+    #[test]
+    fn few_points_give_zero_clusters() {
+        for n in [0, 1, 2, 14] {
+            let f = vec![[0.0; 6]; n];
+            for algorithm in [HdbscanAlgorithm::Boruvka, HdbscanAlgorithm::Prim] {
+                let c = cluster(&f, &xyz(&f), &with(algorithm)).unwrap();
+                assert_eq!(c.labels, vec![-1; n]);
+                assert!(c.centroids.is_empty());
+            }
+        }
+        // n ≥ min_cluster_size but < min_samples (the crate itself would index out of bounds).
+        let f = blobs(9, 1, 20, 0);
+        let cfg = HdbscanConfig {
+            min_samples: Some(25),
+            algorithm: HdbscanAlgorithm::Prim,
+            ..HdbscanConfig::default()
+        };
+        assert_eq!(cluster(&f, &xyz(&f), &cfg).unwrap().n_clusters(), 0);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let f = blobs(10, 1, 20, 0);
+        let p = xyz(&f);
+        let cfg = HdbscanConfig::default();
+        assert!(matches!(
+            cluster(&f, &p[..19], &cfg),
+            Err(ClusterError::LengthMismatch {
+                features: 20,
+                points: 19
+            })
+        ));
+        let mut g = f.clone();
+        g[3][4] = f64::NAN;
+        assert!(matches!(
+            cluster(&g, &p, &cfg),
+            Err(ClusterError::NonFinite {
+                what: "feature",
+                index: 3,
+                axis: 4,
+                ..
+            })
+        ));
+        let mut q = p.clone();
+        q[7][0] = f64::INFINITY;
+        assert!(matches!(
+            cluster(&f, &q, &cfg),
+            Err(ClusterError::NonFinite {
+                what: "point",
+                index: 7,
+                ..
+            })
+        ));
+        let bad = HdbscanConfig {
+            min_cluster_size: 1,
+            ..cfg
+        };
+        assert!(
+            matches!(cluster(&f, &p, &bad), Err(ClusterError::Config(e)) if e.key == "min_cluster_size")
+        );
+    }
+
+    #[test]
+    fn config_parses_and_validates() {
+        let parse =
+            |s: &str| guider_core::params::parse::<HdbscanConfig>(&toml::from_str(s).unwrap());
+        assert_eq!(parse("").unwrap(), HdbscanConfig::default());
+        let c = parse("min_samples = 5\nalgorithm = \"prim\"").unwrap();
+        assert_eq!(c.min_samples, Some(5));
+        assert_eq!(c.effective_min_samples(), 5);
+        assert_eq!(c.algorithm, HdbscanAlgorithm::Prim);
+        assert_eq!(HdbscanConfig::default().effective_min_samples(), 15);
+        assert_eq!(
+            parse("min_cluster_sise = 3").unwrap_err().key,
+            "min_cluster_sise"
+        );
+        assert_eq!(
+            parse("algorithm = \"kruskal\"").unwrap_err().key,
+            "algorithm"
+        );
+        let e = HdbscanConfig {
+            min_samples: Some(0),
+            ..HdbscanConfig::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.key, "min_samples");
+        assert!(HdbscanConfig::default().validate().is_ok());
+        let keys: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
+        assert_eq!(keys, ["min_cluster_size", "min_samples", "algorithm"]);
+    }
+
+    #[test]
+    fn relabel_orders_by_first_member() {
+        assert_eq!(relabel(&[4, -1, 2, 4, 0, -3]), vec![0, -1, 1, 0, 2, -1]);
+        assert!(relabel(&[]).is_empty());
+    }
+}

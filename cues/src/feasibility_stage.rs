@@ -21,8 +21,8 @@ pub const TOOL_PARAM: ParamSpec = ParamSpec {
     key: "tool",
     symbol: "-",
     unit: "path",
-    default: "\"\" (built-in Robotiq 2F-85)",
-    range: "a tool TOML file",
+    default: "\"\"",
+    range: "a tool TOML file, or \"\" for the built-in Robotiq 2F-85",
     doc: "tool file (jaw opening 2r, finger thickness w_f, clearance, checks), relative to the config file",
 };
 

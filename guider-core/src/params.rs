@@ -16,7 +16,8 @@ pub struct ParamSpec {
     /// Unit (`m`, `s`, `1` for dimensionless; `path` for a file path, which the loader resolves
     /// against the folder of the config file that set it).
     pub unit: &'static str,
-    /// Default, as a TOML literal.
+    /// Default, as a TOML literal; `(…)` (a parenthesised note) for an optional key whose
+    /// default is to leave it out.
     pub default: &'static str,
     /// Valid range or set of values.
     pub range: &'static str,

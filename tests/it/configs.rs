@@ -44,13 +44,8 @@ fn built_in_default_is_configs_guider_toml() {
     assert_eq!(
         order,
         [
-            "base",
-            "motion_evidence",
-            "motion",
-            "synergy",
-            "map",
-            "tcp_kinematics",
-            "eef"
+            "base", "depth_cloud", "motion_evidence", "motion", "plane", "clusters", "instances", "adv", "bbox", "morph",
+            "saliency", "fused", "cascade", "pool", "synergy", "map", "tcp_kinematics", "eef"
         ]
     );
     assert_eq!(plan.dt_ns, 4_000_000);
@@ -143,5 +138,5 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 6);
+    assert_eq!(plan.stages.len(), 17);
 }

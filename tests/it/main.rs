@@ -8,6 +8,7 @@ mod docs;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;
+mod perceive;
 mod registry;
 mod scheduler;
 

@@ -10,6 +10,9 @@ fn registry_holds_the_expected_plugins_in_name_order() {
     let names = reg.names();
     // Every plugin this workspace ships, and nothing else.
     let expected = [
+        "feas.adv",
+        "feas.bbox",
+        "feas.morph",
         "manip.eef_evolution",
         "manip.tcp_kinematics",
         "nav.base_layer",
@@ -17,7 +20,15 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "nav.motion_layer",
         "nav.synergy_layer",
         "nav.synergy_map",
+        "perc.cluster_dbscan",
+        "perc.cluster_hdbscan",
         "perc.depth_cloud",
+        "perc.object_pooling",
+        "perc.pixel_cascade",
+        "perc.plane_removal",
+        "perc.prompted_segmentation",
+        "perc.saliency_ft",
+        "perc.saliency_fusion",
     ];
     assert_eq!(names, expected);
 }
@@ -29,6 +40,8 @@ fn every_plugin_builds_from_its_registered_defaults_and_from_nothing() {
         let text: String = spec
             .params
             .iter()
+            // A default written "(…)" means the key is left out (an optional value).
+            .filter(|p| !p.default.starts_with('('))
             .map(|p| format!("{} = {}\n", p.key, p.default))
             .collect();
         let table: toml::Table = toml::from_str(&text)

@@ -1,0 +1,81 @@
+//! The adapter shared by the clustering plugins (`perc.cluster_hdbscan`, `perc.cluster_dbscan`;
+//! paper §"Plane Removal and Clustering", HDBSCAN paragraph): normals from the k nearest
+//! neighbours within the search radius, the features f_i = [x, y, z, αn_x, αn_y, αn_z], one
+//! clustering, and the centroids c_k that prompt the segmentation.
+
+use guider_core::perception::PointCloud;
+use guider_core::{Cue, Output, ParamError, ParamSpec, StageError, TickContext};
+
+use crate::cluster_hdbscan::{ClusterError, Clustering};
+use crate::hdbscan_boruvka::Feature;
+use crate::normals::{estimate_normals, features, NormalsConfig};
+
+/// The keys every clustering stage takes for its normals and features.
+pub const NORMAL_PARAMS: [ParamSpec; 3] = [
+    ParamSpec { key: "k", symbol: "k_nn", unit: "1", default: "5", range: "[3, inf)", doc: "neighbours for each normal (the point itself counted)" },
+    ParamSpec { key: "radius", symbol: "-", unit: "m", default: "0.005", range: "(0, inf)", doc: "normal search radius (5 mm)" },
+    ParamSpec { key: "alpha", symbol: "α", unit: "1", default: "0.1", range: "[0, inf)", doc: "weight of the normal in the clustering features" },
+];
+
+/// Splits the normal keys (`k`, `radius`, `alpha`) off a stage table.
+pub fn take_normals(t: &toml::Table) -> Result<(NormalsConfig, toml::Table), ParamError> {
+    let mut rest = t.clone();
+    let mut n = toml::Table::new();
+    for key in ["k", "radius", "alpha"] {
+        if let Some(v) = rest.remove(key) {
+            n.insert(key.to_string(), v);
+        }
+    }
+    let cfg: NormalsConfig = guider_core::params::parse(&n)?;
+    cfg.validate()?;
+    Ok((cfg, rest))
+}
+
+/// A clustering function over features and points.
+pub type ClusterFn = Box<dyn Fn(&[Feature], &[[f64; 3]]) -> Result<Clustering, ClusterError> + Send>;
+
+/// A clustering algorithm as a stage.
+pub struct ClusterStage {
+    normals: NormalsConfig,
+    run: ClusterFn,
+    out: PointCloud,
+}
+
+impl ClusterStage {
+    /// A stage computing normals with `normals` and clustering with `run`.
+    pub fn new(normals: NormalsConfig, run: ClusterFn) -> Self {
+        Self { normals, run, out: PointCloud::default() }
+    }
+}
+
+impl Cue for ClusterStage {
+    fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+        let cloud = ctx.inputs.cloud("cloud")?;
+        let snap = ctx
+            .obs
+            .snapshot
+            .as_ref()
+            .ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let t = snap.pose.translation.vector;
+        let mut out = PointCloud { points: cloud.points.clone(), plane: cloud.plane, warnings: cloud.warnings.clone(), ..Default::default() };
+        if cloud.points.is_empty() {
+            out.warnings.push("no object points to cluster".into());
+            self.out = out;
+            return Ok(());
+        }
+        let normals = estimate_normals(&cloud.points, [t.x, t.y, t.z], &self.normals).map_err(|e| StageError::msg(e.to_string()))?;
+        let f = features(&cloud.points, &normals, self.normals.alpha).map_err(|e| StageError::msg(e.to_string()))?;
+        let c = (self.run)(&f, &cloud.points).map_err(|e| StageError::msg(e.to_string()))?;
+        if c.centroids.is_empty() {
+            out.warnings.push(format!("clustering found no cluster among {} points", cloud.points.len()));
+        }
+        out.normals = normals;
+        out.labels = c.labels;
+        out.centroids = c.centroids;
+        self.out = out;
+        Ok(())
+    }
+    fn evidence(&self) -> Output<'_> {
+        Output::Cloud(&self.out)
+    }
+}
