@@ -1272,7 +1272,7 @@ fn select_and_label(n: usize, tree: &[Condensed]) -> Vec<i32> {
 /// One label per point: `0..n_clusters` (the crate's numbering) or −1 for noise.
 ///
 /// # Errors
-/// A non-finite coordinate, or parameters below their minimum.
+/// A non-finite coordinate, parameters below their minimum, or more than 2³² − 2 points.
 ///
 /// # Example
 /// ```
@@ -1300,6 +1300,12 @@ pub fn hdbscan(
     let n = points.len();
     if n < min_cluster_size || n < min_samples {
         return Ok(vec![-1; n]);
+    }
+    if n >= NONE as usize {
+        return Err(ClusterError::InvalidInput(format!(
+            "{n} points; at most {} are supported",
+            NONE - 1
+        )));
     }
     let mut tree = KdTree::build(points);
     let per_point = MAX_BALL_PER_POINT.max(4 * (min_samples + 1));
