@@ -140,3 +140,13 @@ fn disabling_a_stage_removes_it() {
     assert!(plan.stage_index("synergy").is_none());
     assert_eq!(plan.stages.len(), 17);
 }
+
+#[test]
+fn shipped_scan_and_tool_files_hold_the_paper_values() {
+    let scan = guider::scan::load_scan_config(&crate::root().join("configs/scan.toml")).unwrap();
+    assert_eq!(scan, guider_cues::scan_fusion::ScanFusionConfig::default());
+    assert_eq!((scan.d_min, scan.voxel), (0.30, 0.01));
+    let tool = guider_cues::tool::Tool::load(&crate::root().join("configs/tools/robotiq_2f85.toml")).unwrap();
+    assert_eq!((tool.jaw_opening, tool.finger_thickness, tool.clearance), (0.085, 0.00825, 0.002));
+    assert_eq!(tool.checks, ["bbox", "morph", "adv"]);
+}
