@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use guider_render::{d435i_640x480, look_at, render, Camera, DepthNoise, Scene, SceneObject};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out/scene".into()));
+    let dir = PathBuf::from(
+        std::env::args()
+            .nth(1)
+            .unwrap_or_else(|| "out/scene".into()),
+    );
     std::fs::create_dir_all(&dir)?;
     let z = 0.72;
     let scene = Scene::new(vec![
@@ -19,7 +23,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         SceneObject::sphere("fruit", 0.035, [0.58, 0.05, z], [210, 60, 40]),
         SceneObject::drill("drill", [0.85, -0.05, z], 0.4, [200, 40, 40]),
     ]);
-    let cam = Camera { intrinsics: d435i_640x480(), pose: look_at([-0.05, 0.0, 1.45], [0.68, 0.0, z], [0.0, 0.0, 1.0])? };
+    let cam = Camera {
+        intrinsics: d435i_640x480(),
+        pose: look_at([-0.05, 0.0, 1.45], [0.68, 0.0, z], [0.0, 0.0, 1.0])?,
+    };
     let r = render(&scene, &cam, &DepthNoise::d435i(), 7)?;
     guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb)?;
     guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth)?;

@@ -129,16 +129,30 @@ fn main() -> ExitCode {
             )
         }),
         Command::Check { config, print_plan } => commands::check(config, *print_plan),
-        Command::Scan { views, config, out } => guider::scan::scan_command(views, config.as_deref(), out),
-        Command::Perceive { rgb, depth, camera, pose, config, out } => {
-            guider::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out).map(|s| {
-                let mut text = String::new();
-                for w in &s.warnings {
-                    eprintln!("warning: {w}");
-                }
-                text += &format!("{} objects; outputs in {}\n", s.detections.objects.len(), out.display());
-                text
-            })
+        Command::Scan { views, config, out } => {
+            guider::scan::scan_command(views, config.as_deref(), out)
+        }
+        Command::Perceive {
+            rgb,
+            depth,
+            camera,
+            pose,
+            config,
+            out,
+        } => {
+            guider::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
+                .map(|s| {
+                    let mut text = String::new();
+                    for w in &s.warnings {
+                        eprintln!("warning: {w}");
+                    }
+                    text += &format!(
+                        "{} objects; outputs in {}\n",
+                        s.detections.objects.len(),
+                        out.display()
+                    );
+                    text
+                })
         }
         Command::Plugins => commands::plugins(),
     };

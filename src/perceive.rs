@@ -25,7 +25,11 @@ fn out_err(p: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
 }
 
 fn input(file: &Path, msg: impl Into<String>) -> CliError {
-    CliError::Input(InputError { file: file.to_path_buf(), line: None, msg: msg.into() })
+    CliError::Input(InputError {
+        file: file.to_path_buf(),
+        line: None,
+        msg: msg.into(),
+    })
 }
 
 /// `guider perceive --rgb RGB.png --depth DEPTH.png --camera CAM.yaml [--pose POSE.json]
@@ -78,14 +82,25 @@ pub fn perceive(
         ));
     }
     if depth_img.mm.iter().all(|&d| d == 0) {
-        return Err(input(depth, "every pixel is 0 (no depth reading); expected a 16-bit depth image in millimetres"));
+        return Err(input(
+            depth,
+            "every pixel is 0 (no depth reading); expected a 16-bit depth image in millimetres",
+        ));
     }
-    let snap = Arc::new(Snapshot { t_ns: 0, rgb: rgb_img, depth: depth_img, intrinsics, pose });
+    let snap = Arc::new(Snapshot {
+        t_ns: 0,
+        rgb: rgb_img,
+        depth: depth_img,
+        intrinsics,
+        pose,
+    });
     let streams = Streams::new(Vec::new(), Vec::new())
         .and_then(|s| s.with_snapshots(vec![snap.clone()]))
         .map_err(CliError::Run)?;
     let mut pipeline = Pipeline::new(plan);
-    pipeline.setup(None, None).map_err(|e| CliError::Run(e.to_string()))?;
+    pipeline
+        .setup(None, None)
+        .map_err(|e| CliError::Run(e.to_string()))?;
     pipeline.run(&streams, |_, _| Ok::<(), CliError>(()))?;
 
     std::fs::create_dir_all(out.join("stages")).map_err(out_err(out))?;
@@ -98,11 +113,17 @@ pub fn perceive(
         let h = pipeline.handle(i);
         match h.output() {
             Output::Cloud(c) => {
-                warnings.extend(c.warnings.iter().map(|w| format!("stage `{}`: {w}", plan.stages[i].name)));
+                warnings.extend(
+                    c.warnings
+                        .iter()
+                        .map(|w| format!("stage `{}`: {w}", plan.stages[i].name)),
+                );
                 if let Some(p) = c.plane {
                     let f = out.join("plane.json");
-                    let v = serde_json::json!({"normal": p.normal, "offset": p.offset, "frame": frame});
-                    std::fs::write(&f, serde_json::to_string_pretty(&v).expect("json")).map_err(out_err(&f))?;
+                    let v =
+                        serde_json::json!({"normal": p.normal, "offset": p.offset, "frame": frame});
+                    std::fs::write(&f, serde_json::to_string_pretty(&v).expect("json"))
+                        .map_err(out_err(&f))?;
                 }
                 if !c.labels.is_empty() || (!c.centroids.is_empty() && clusters.is_none()) {
                     clusters = Some(c.clone());
@@ -112,9 +133,17 @@ pub fn perceive(
             Output::Instances(ins) => {
                 let m = &ins.merged;
                 let data = m.data.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect();
-                stage_maps.push(("instances".into(), FloatMap { width: m.width, height: m.height, data }));
+                stage_maps.push((
+                    "instances".into(),
+                    FloatMap {
+                        width: m.width,
+                        height: m.height,
+                        data,
+                    },
+                ));
                 let f = out.join("prompts.png");
-                crate::plot::prompts_png(&f, &snap.rgb, &ins.prompts).map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
+                crate::plot::prompts_png(&f, &snap.rgb, &ins.prompts)
+                    .map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
             }
             Output::Pixels(p) => {
                 if p.stages.is_empty() {
@@ -144,14 +173,23 @@ pub fn perceive(
     stage_maps.push(("final".into(), g));
     for (name, map) in &stage_maps {
         let npy = out.join("stages").join(format!("{name}.npy"));
-        crate::npy::write_f32_2d(&npy, map.height as usize, map.width as usize, &map.data).map_err(out_err(&npy))?;
+        crate::npy::write_f32_2d(&npy, map.height as usize, map.width as usize, &map.data)
+            .map_err(out_err(&npy))?;
         let png = out.join("stages").join(format!("{name}.png"));
-        crate::plot::image_map_png(&png, map, name).map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+        crate::plot::image_map_png(&png, map, name)
+            .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
     }
     if let Some(c) = &clusters {
         let f = out.join("clusters.ply");
-        let labels: Vec<i32> = if c.labels.len() == c.points.len() { c.labels.clone() } else { vec![-1; c.points.len()] };
-        let colours: Vec<[u8; 3]> = labels.iter().map(|&l| crate::plot::label_colour(l)).collect();
+        let labels: Vec<i32> = if c.labels.len() == c.points.len() {
+            c.labels.clone()
+        } else {
+            vec![-1; c.points.len()]
+        };
+        let colours: Vec<[u8; 3]> = labels
+            .iter()
+            .map(|&l| crate::plot::label_colour(l))
+            .collect();
         crate::ply::write_ply(&f, &c.points, Some(&colours), Some(&labels)).map_err(out_err(&f))?;
     }
     let objs: Vec<serde_json::Value> = detections
@@ -173,7 +211,10 @@ pub fn perceive(
     if detections.objects.is_empty() {
         warnings.push("no object found".into());
     }
-    Ok(PerceiveSummary { detections, warnings })
+    Ok(PerceiveSummary {
+        detections,
+        warnings,
+    })
 }
 
 /// Where `perceive` writes a stage map.

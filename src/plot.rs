@@ -1039,6 +1039,70 @@ fn draw_probs<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Writes an image-sized map (a saliency or probability stage) as an inferno heat image on the
+/// fixed `0..1` scale (values above 1, possible after the cascade's λ_in boosts, show as 1), one
+/// pixel per image pixel so it overlays the RGB frame.
+pub fn image_map_png(
+    path: &Path,
+    map: &guider_core::vision::FloatMap,
+    _title: &str,
+) -> Result<(), PlotError> {
+    let mut img = image::RgbImage::new(map.width, map.height);
+    for (px, &v) in img.pixels_mut().zip(&map.data) {
+        *px = image::Rgb(heat_colour(v));
+    }
+    img.save(path).map_err(|source| PlotError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes the RGB frame with each prompt (projected cluster centroid) marked by a yellow cross
+/// with a dark outline.
+pub fn prompts_png(
+    path: &Path,
+    rgb: &guider_core::vision::RgbImage,
+    prompts: &[[f64; 2]],
+) -> Result<(), PlotError> {
+    let mut img = image::RgbImage::new(rgb.width, rgb.height);
+    for (px, c) in img.pixels_mut().zip(&rgb.data) {
+        *px = image::Rgb(*c);
+    }
+    let (w, h) = (rgb.width as i64, rgb.height as i64);
+    let mut put = |u: i64, v: i64, c: [u8; 3]| {
+        if u >= 0 && v >= 0 && u < w && v < h {
+            img.put_pixel(u as u32, v as u32, image::Rgb(c));
+        }
+    };
+    for p in prompts {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            continue;
+        }
+        let (u, v) = (p[0].round() as i64, p[1].round() as i64);
+        for (colour, reach, width) in [([20, 20, 20], 7, 1), ([255, 220, 0], 6, 0)] {
+            for d in -reach..=reach {
+                for t in -width..=width {
+                    put(u + d, v + d + t, colour);
+                    put(u + d, v - d + t, colour);
+                }
+            }
+        }
+    }
+    img.save(path).map_err(|source| PlotError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// A distinct colour per cluster label (grey for noise, −1).
+pub fn label_colour(label: i32) -> [u8; 3] {
+    if label < 0 {
+        return [128, 128, 128];
+    }
+    let c = colorous::TABLEAU10[label as usize % colorous::TABLEAU10.len()];
+    [c.r, c.g, c.b]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1326,68 +1390,4 @@ mod tests {
         assert!(matches!(err, PlotError::Write { .. }));
         assert!(err.to_string().contains("no/such/dir/p.png"), "{err}");
     }
-}
-
-/// Writes an image-sized map (a saliency or probability stage) as an inferno heat image on the
-/// fixed `0..1` scale (values above 1, possible after the cascade's λ_in boosts, show as 1), one
-/// pixel per image pixel so it overlays the RGB frame.
-pub fn image_map_png(
-    path: &Path,
-    map: &guider_core::vision::FloatMap,
-    _title: &str,
-) -> Result<(), PlotError> {
-    let mut img = image::RgbImage::new(map.width, map.height);
-    for (px, &v) in img.pixels_mut().zip(&map.data) {
-        *px = image::Rgb(heat_colour(v));
-    }
-    img.save(path).map_err(|source| PlotError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-/// Writes the RGB frame with each prompt (projected cluster centroid) marked by a yellow cross
-/// with a dark outline.
-pub fn prompts_png(
-    path: &Path,
-    rgb: &guider_core::vision::RgbImage,
-    prompts: &[[f64; 2]],
-) -> Result<(), PlotError> {
-    let mut img = image::RgbImage::new(rgb.width, rgb.height);
-    for (px, c) in img.pixels_mut().zip(&rgb.data) {
-        *px = image::Rgb(*c);
-    }
-    let (w, h) = (rgb.width as i64, rgb.height as i64);
-    let mut put = |u: i64, v: i64, c: [u8; 3]| {
-        if u >= 0 && v >= 0 && u < w && v < h {
-            img.put_pixel(u as u32, v as u32, image::Rgb(c));
-        }
-    };
-    for p in prompts {
-        if !(p[0].is_finite() && p[1].is_finite()) {
-            continue;
-        }
-        let (u, v) = (p[0].round() as i64, p[1].round() as i64);
-        for (colour, reach, width) in [([20, 20, 20], 7, 1), ([255, 220, 0], 6, 0)] {
-            for d in -reach..=reach {
-                for t in -width..=width {
-                    put(u + d, v + d + t, colour);
-                    put(u + d, v - d + t, colour);
-                }
-            }
-        }
-    }
-    img.save(path).map_err(|source| PlotError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-/// A distinct colour per cluster label (grey for noise, −1).
-pub fn label_colour(label: i32) -> [u8; 3] {
-    if label < 0 {
-        return [128, 128, 128];
-    }
-    let c = colorous::TABLEAU10[label as usize % colorous::TABLEAU10.len()];
-    [c.r, c.g, c.b]
 }

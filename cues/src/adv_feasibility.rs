@@ -604,7 +604,16 @@ impl FeasibilityCheck for AdvFeasibility {
 }
 
 /// The stage's parameters: the tool file, then the check's own.
-const STAGE_PARAMS: &[ParamSpec] = &[crate::feasibility_stage::TOOL_PARAM, PARAMS[0], PARAMS[1], PARAMS[2], PARAMS[3], PARAMS[4], PARAMS[5], PARAMS[6]];
+const STAGE_PARAMS: &[ParamSpec] = &[
+    crate::feasibility_stage::TOOL_PARAM,
+    PARAMS[0],
+    PARAMS[1],
+    PARAMS[2],
+    PARAMS[3],
+    PARAMS[4],
+    PARAMS[5],
+    PARAMS[6],
+];
 
 fn build_check(t: &toml::Table) -> Result<AdvFeasibility, guider_core::ParamError> {
     let cfg: AdvConfig = guider_core::params::parse(t)?;

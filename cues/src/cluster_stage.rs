@@ -12,9 +12,30 @@ use crate::normals::{estimate_normals, features, NormalsConfig};
 
 /// The keys every clustering stage takes for its normals and features.
 pub const NORMAL_PARAMS: [ParamSpec; 3] = [
-    ParamSpec { key: "k", symbol: "k_nn", unit: "1", default: "5", range: "[3, inf)", doc: "neighbours for each normal (the point itself counted)" },
-    ParamSpec { key: "radius", symbol: "-", unit: "m", default: "0.005", range: "(0, inf)", doc: "normal search radius (5 mm)" },
-    ParamSpec { key: "alpha", symbol: "α", unit: "1", default: "0.1", range: "[0, inf)", doc: "weight of the normal in the clustering features" },
+    ParamSpec {
+        key: "k",
+        symbol: "k_nn",
+        unit: "1",
+        default: "5",
+        range: "[3, inf)",
+        doc: "neighbours for each normal (the point itself counted)",
+    },
+    ParamSpec {
+        key: "radius",
+        symbol: "-",
+        unit: "m",
+        default: "0.005",
+        range: "(0, inf)",
+        doc: "normal search radius (5 mm)",
+    },
+    ParamSpec {
+        key: "alpha",
+        symbol: "α",
+        unit: "1",
+        default: "0.1",
+        range: "[0, inf)",
+        doc: "weight of the normal in the clustering features",
+    },
 ];
 
 /// Splits the normal keys (`k`, `radius`, `alpha`) off a stage table.
@@ -32,7 +53,8 @@ pub fn take_normals(t: &toml::Table) -> Result<(NormalsConfig, toml::Table), Par
 }
 
 /// A clustering function over features and points.
-pub type ClusterFn = Box<dyn Fn(&[Feature], &[[f64; 3]]) -> Result<Clustering, ClusterError> + Send>;
+pub type ClusterFn =
+    Box<dyn Fn(&[Feature], &[[f64; 3]]) -> Result<Clustering, ClusterError> + Send>;
 
 /// A clustering algorithm as a stage.
 pub struct ClusterStage {
@@ -44,30 +66,43 @@ pub struct ClusterStage {
 impl ClusterStage {
     /// A stage computing normals with `normals` and clustering with `run`.
     pub fn new(normals: NormalsConfig, run: ClusterFn) -> Self {
-        Self { normals, run, out: PointCloud::default() }
+        Self {
+            normals,
+            run,
+            out: PointCloud::default(),
+        }
     }
 }
 
 impl Cue for ClusterStage {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let cloud = ctx.inputs.cloud("cloud")?;
-        let snap = ctx
-            .obs
-            .snapshot
-            .as_ref()
-            .ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let snap =
+            ctx.obs.snapshot.as_ref().ok_or_else(|| {
+                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+            })?;
         let t = snap.pose.translation.vector;
-        let mut out = PointCloud { points: cloud.points.clone(), plane: cloud.plane, warnings: cloud.warnings.clone(), ..Default::default() };
+        let mut out = PointCloud {
+            points: cloud.points.clone(),
+            plane: cloud.plane,
+            warnings: cloud.warnings.clone(),
+            ..Default::default()
+        };
         if cloud.points.is_empty() {
             out.warnings.push("no object points to cluster".into());
             self.out = out;
             return Ok(());
         }
-        let normals = estimate_normals(&cloud.points, [t.x, t.y, t.z], &self.normals).map_err(|e| StageError::msg(e.to_string()))?;
-        let f = features(&cloud.points, &normals, self.normals.alpha).map_err(|e| StageError::msg(e.to_string()))?;
+        let normals = estimate_normals(&cloud.points, [t.x, t.y, t.z], &self.normals)
+            .map_err(|e| StageError::msg(e.to_string()))?;
+        let f = features(&cloud.points, &normals, self.normals.alpha)
+            .map_err(|e| StageError::msg(e.to_string()))?;
         let c = (self.run)(&f, &cloud.points).map_err(|e| StageError::msg(e.to_string()))?;
         if c.centroids.is_empty() {
-            out.warnings.push(format!("clustering found no cluster among {} points", cloud.points.len()));
+            out.warnings.push(format!(
+                "clustering found no cluster among {} points",
+                cloud.points.len()
+            ));
         }
         out.normals = normals;
         out.labels = c.labels;

@@ -33,8 +33,15 @@ pub fn take_tool(t: &toml::Table) -> Result<(Tool, toml::Table), ParamError> {
     let tool = match rest.remove("tool") {
         None => Tool::default(),
         Some(toml::Value::String(s)) if s.is_empty() => Tool::default(),
-        Some(toml::Value::String(s)) => Tool::load(Path::new(&s)).map_err(|e| ParamError::new("tool", e.to_string()))?,
-        Some(v) => return Err(ParamError::new("tool", format!("expected a path string, found {}", v.type_str()))),
+        Some(toml::Value::String(s)) => {
+            Tool::load(Path::new(&s)).map_err(|e| ParamError::new("tool", e.to_string()))?
+        }
+        Some(v) => {
+            return Err(ParamError::new(
+                "tool",
+                format!("expected a path string, found {}", v.type_str()),
+            ))
+        }
     };
     Ok((tool, rest))
 }
@@ -49,7 +56,11 @@ pub struct FeasibilityStage<C: FeasibilityCheck> {
 impl<C: FeasibilityCheck> FeasibilityStage<C> {
     /// A stage running `check` for `tool`.
     pub fn new(check: C, tool: Tool) -> Self {
-        let out = Feasibility { check: check.name().to_string(), verdicts: Vec::new(), masks: Vec::new() };
+        let out = Feasibility {
+            check: check.name().to_string(),
+            verdicts: Vec::new(),
+            masks: Vec::new(),
+        };
         Self { check, tool, out }
     }
 }
@@ -57,11 +68,10 @@ impl<C: FeasibilityCheck> FeasibilityStage<C> {
 impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let ins = ctx.inputs.instances("instances")?;
-        let snap = ctx
-            .obs
-            .snapshot
-            .as_ref()
-            .ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let snap =
+            ctx.obs.snapshot.as_ref().ok_or_else(|| {
+                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+            })?;
         let (w, h) = (ins.merged.width, ins.merged.height);
         let name = self.check.name().to_string();
         let mut feasible_mask = Mask::empty(w, h);
@@ -82,16 +92,28 @@ impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
                 rects: v
                     .rects
                     .iter()
-                    .map(|r| CoreRect { centre: r.centre, length: r.length, height: r.height, angle: r.angle })
+                    .map(|r| CoreRect {
+                        centre: r.centre,
+                        length: r.length,
+                        height: r.height,
+                        angle: r.angle,
+                    })
                     .collect(),
             });
         }
         let masks = if name == "adv" {
-            vec![("adv_obj".to_string(), feasible_mask), ("adv_rect".to_string(), rect_mask)]
+            vec![
+                ("adv_obj".to_string(), feasible_mask),
+                ("adv_rect".to_string(), rect_mask),
+            ]
         } else {
             vec![(name.clone(), feasible_mask)]
         };
-        self.out = Feasibility { check: name, verdicts, masks };
+        self.out = Feasibility {
+            check: name,
+            verdicts,
+            masks,
+        };
         Ok(())
     }
     fn evidence(&self) -> Output<'_> {

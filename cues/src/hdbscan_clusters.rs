@@ -4,7 +4,6 @@ use guider_core::ParamSpec;
 
 use crate::cluster_hdbscan::{cluster, HdbscanConfig, PARAMS};
 
-
 /// The stage's parameters: the normals' keys, then HDBSCAN's.
 const STAGE_PARAMS: &[ParamSpec] = &[
     crate::cluster_stage::NORMAL_PARAMS[0],
@@ -20,7 +19,9 @@ fn build(t: &toml::Table) -> Result<guider_core::Stage, guider_core::ParamError>
     let cfg: HdbscanConfig = guider_core::params::parse(&rest)?;
     cfg.validate()?;
     let run: crate::cluster_stage::ClusterFn = Box::new(move |f, p| cluster(f, p, &cfg));
-    Ok(guider_core::Stage::Cue(Box::new(crate::cluster_stage::ClusterStage::new(normals, run))))
+    Ok(guider_core::Stage::Cue(Box::new(
+        crate::cluster_stage::ClusterStage::new(normals, run),
+    )))
 }
 
 guider_core::inventory::submit! {

@@ -229,7 +229,13 @@ fn build_check(t: &toml::Table) -> Result<MorphFeasibility, guider_core::ParamEr
     Ok(MorphFeasibility { cfg })
 }
 
-crate::register_check!("feas.morph", "Morphological grasp test: erosion by a disk of radius r/γ px; feasible when nothing survives", "Logical Constraints and Tool Affordances: morphological approximation (M ⊖ K_{r/γ})", STAGE_PARAMS, build_check);
+crate::register_check!(
+    "feas.morph",
+    "Morphological grasp test: erosion by a disk of radius r/γ px; feasible when nothing survives",
+    "Logical Constraints and Tool Affordances: morphological approximation (M ⊖ K_{r/γ})",
+    STAGE_PARAMS,
+    build_check
+);
 
 #[cfg(test)]
 mod tests {

@@ -385,12 +385,18 @@ struct PoolingStage {
 }
 
 impl guider_core::Cue for PoolingStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
         let field = ctx.inputs.pixels("cascade")?;
         let ins = ctx.inputs.instances("instances")?;
         let feas = ctx.inputs.feasibility("feasibility")?;
-        let pooled = pool(&field.p, &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let pooled =
+            pool(&field.p, &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         let candidates = crate::candidates::components(&ins.merged);
         let mut out = guider_core::perception::Detections::default();
         for (k, o) in pooled.objects.into_iter().enumerate() {
@@ -399,26 +405,50 @@ impl guider_core::Cue for PoolingStage {
             for (i, _) in o.mask.data.iter().enumerate().filter(|(_, &m)| m) {
                 let (u, v) = ((i as u32) % snap.depth.width, (i as u32) / snap.depth.width);
                 if let Some(z) = snap.depth.metres(u, v) {
-                    let p = guider_core::vision::transform(&snap.pose, snap.intrinsics.reproject(u as f64, v as f64, z));
+                    let p = guider_core::vision::transform(
+                        &snap.pose,
+                        snap.intrinsics.reproject(u as f64, v as f64, z),
+                    );
                     sum.iter_mut().zip(p).for_each(|(s, q)| *s += q);
                     n += 1;
                 }
             }
-            let centroid = if n > 0 { sum.map(|s| s / n as f64) } else { [f64::NAN; 3] };
+            let centroid = if n > 0 {
+                sum.map(|s| s / n as f64)
+            } else {
+                [f64::NAN; 3]
+            };
             // Verdicts: those of the candidate object that overlaps this object most.
             let best = candidates
                 .iter()
                 .enumerate()
-                .map(|(j, c)| (j, c.data.iter().zip(&o.mask.data).filter(|(a, b)| **a && **b).count()))
+                .map(|(j, c)| {
+                    (
+                        j,
+                        c.data
+                            .iter()
+                            .zip(&o.mask.data)
+                            .filter(|(a, b)| **a && **b)
+                            .count(),
+                    )
+                })
                 .filter(|&(_, ov)| ov > 0)
                 .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
                 .map(|(j, _)| j);
             let feasible = feas
                 .iter()
-                .map(|f| (f.check.clone(), best.and_then(|j| f.verdicts.get(j)).is_some_and(|v| v.feasible)))
+                .map(|f| {
+                    (
+                        f.check.clone(),
+                        best.and_then(|j| f.verdicts.get(j))
+                            .is_some_and(|v| v.feasible),
+                    )
+                })
                 .collect();
             if n == 0 {
-                out.warnings.push(format!("object obj_{k} has no depth reading; its centroid is unknown"));
+                out.warnings.push(format!(
+                    "object obj_{k} has no depth reading; its centroid is unknown"
+                ));
             }
             out.objects.push(guider_core::perception::Detection {
                 id: format!("obj_{k}"),
@@ -441,7 +471,10 @@ impl guider_core::Cue for PoolingStage {
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let cfg: ObjectPoolingConfig = guider_core::params::parse(t)?;
     cfg.validate()?;
-    Ok(guider_core::Stage::Cue(Box::new(PoolingStage { cfg, out: Default::default() })))
+    Ok(guider_core::Stage::Cue(Box::new(PoolingStage {
+        cfg,
+        out: Default::default(),
+    })))
 }
 
 guider_core::inventory::submit! {

@@ -303,8 +303,13 @@ struct CascadeStage {
 }
 
 impl guider_core::Cue for CascadeStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
         let fused = ctx.inputs.pixels("fused")?;
         let feas = ctx.inputs.feasibility("feasibility")?;
         let masks: Vec<(&str, &Mask)> = feas
@@ -312,11 +317,21 @@ impl guider_core::Cue for CascadeStage {
             .filter(|f| self.tool.applies(&f.check))
             .flat_map(|f| f.masks.iter().map(|(n, m)| (n.as_str(), m)))
             .collect();
-        let o = cascade(&fused.p, &fused.zbuffer, &snap.intrinsics, &masks, &self.cfg)
-            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let o = cascade(
+            &fused.p,
+            &fused.zbuffer,
+            &snap.intrinsics,
+            &masks,
+            &self.cfg,
+        )
+        .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         let mut stages = vec![("fused".to_string(), fused.p.clone())];
         stages.extend(o.stages);
-        self.out = Some(guider_core::perception::PixelField { p: o.p_star, zbuffer: fused.zbuffer.clone(), stages });
+        self.out = Some(guider_core::perception::PixelField {
+            p: o.p_star,
+            zbuffer: fused.zbuffer.clone(),
+            stages,
+        });
         Ok(())
     }
     fn evidence(&self) -> guider_core::Output<'_> {
@@ -328,7 +343,17 @@ impl guider_core::Cue for CascadeStage {
 }
 
 /// The stage's parameters: the tool file, then the cascade's own.
-const STAGE_PARAMS: &[ParamSpec] = &[crate::feasibility_stage::TOOL_PARAM, PARAMS_0, PARAMS_1, PARAMS_2, PARAMS_3, PARAMS_4, PARAMS_5, PARAMS_6, PARAMS_7];
+const STAGE_PARAMS: &[ParamSpec] = &[
+    crate::feasibility_stage::TOOL_PARAM,
+    PARAMS_0,
+    PARAMS_1,
+    PARAMS_2,
+    PARAMS_3,
+    PARAMS_4,
+    PARAMS_5,
+    PARAMS_6,
+    PARAMS_7,
+];
 const PARAMS_0: ParamSpec = PARAMS[0];
 const PARAMS_1: ParamSpec = PARAMS[1];
 const PARAMS_2: ParamSpec = PARAMS[2];
@@ -342,7 +367,11 @@ fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let (tool, rest) = crate::feasibility_stage::take_tool(t)?;
     let cfg: PixelCascadeConfig = guider_core::params::parse(&rest)?;
     cfg.validate()?;
-    Ok(guider_core::Stage::Cue(Box::new(CascadeStage { cfg, tool, out: None })))
+    Ok(guider_core::Stage::Cue(Box::new(CascadeStage {
+        cfg,
+        tool,
+        out: None,
+    })))
 }
 
 guider_core::inventory::submit! {

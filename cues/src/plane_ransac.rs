@@ -584,18 +584,25 @@ struct PlaneRemovalStage {
 }
 
 impl guider_core::Cue for PlaneRemovalStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
         let cloud = ctx.inputs.cloud("cloud")?;
-        let snap = ctx
-            .obs
-            .snapshot
-            .as_ref()
-            .ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
         let t = snap.pose.translation.vector;
-        let mut out = guider_core::perception::PointCloud { warnings: cloud.warnings.clone(), ..Default::default() };
+        let mut out = guider_core::perception::PointCloud {
+            warnings: cloud.warnings.clone(),
+            ..Default::default()
+        };
         match segment_objects(&cloud.points, [t.x, t.y, t.z], &self.cfg) {
             Ok(seg) => {
-                out.plane = Some(guider_core::perception::PlaneInfo { normal: seg.fit.plane.normal, offset: seg.fit.plane.offset });
+                out.plane = Some(guider_core::perception::PlaneInfo {
+                    normal: seg.fit.plane.normal,
+                    offset: seg.fit.plane.offset,
+                });
                 out.points = seg.objects;
             }
             Err(e) => out.warnings.push(format!("plane removal: {e}")),
@@ -610,7 +617,10 @@ impl guider_core::Cue for PlaneRemovalStage {
 
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let cfg = PlaneRansacConfig::from_table(t)?;
-    Ok(guider_core::Stage::Cue(Box::new(PlaneRemovalStage { cfg, out: Default::default() })))
+    Ok(guider_core::Stage::Cue(Box::new(PlaneRemovalStage {
+        cfg,
+        out: Default::default(),
+    })))
 }
 
 guider_core::inventory::submit! {

@@ -601,18 +601,35 @@ struct SegmentationStage {
 }
 
 impl guider_core::Cue for SegmentationStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
         let clusters = ctx.inputs.cloud("clusters")?;
         let to_cam = snap.pose.inverse();
         let prompts: Vec<[f64; 2]> = clusters
             .centroids
             .iter()
-            .filter_map(|&c| snap.intrinsics.project(guider_core::vision::transform(&to_cam, c)))
+            .filter_map(|&c| {
+                snap.intrinsics
+                    .project(guider_core::vision::transform(&to_cam, c))
+            })
             .collect();
-        let plane = clusters.plane.and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());
-        let seg = segment(&snap.depth, Some(&snap.rgb), &snap.intrinsics, plane.as_ref(), &prompts, &self.cfg)
-            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let plane = clusters
+            .plane
+            .and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());
+        let seg = segment(
+            &snap.depth,
+            Some(&snap.rgb),
+            &snap.intrinsics,
+            plane.as_ref(),
+            &prompts,
+            &self.cfg,
+        )
+        .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         let (w, h) = (snap.depth.width, snap.depth.height);
         let masks = seg
             .masks
@@ -624,7 +641,11 @@ impl guider_core::Cue for SegmentationStage {
                 prompt: Some(m.prompt),
             })
             .collect();
-        self.out = Some(guider_core::perception::Instances { prompts, masks, merged: seg.f });
+        self.out = Some(guider_core::perception::Instances {
+            prompts,
+            masks,
+            merged: seg.f,
+        });
         Ok(())
     }
     fn evidence(&self) -> guider_core::Output<'_> {
@@ -638,7 +659,10 @@ impl guider_core::Cue for SegmentationStage {
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let cfg: PromptedSegmentationConfig = guider_core::params::parse(t)?;
     cfg.validate()?;
-    Ok(guider_core::Stage::Cue(Box::new(SegmentationStage { cfg, out: None })))
+    Ok(guider_core::Stage::Cue(Box::new(SegmentationStage {
+        cfg,
+        out: None,
+    })))
 }
 
 guider_core::inventory::submit! {

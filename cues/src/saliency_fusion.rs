@@ -161,12 +161,22 @@ struct FusionStage {
 }
 
 impl guider_core::Cue for FusionStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
         let s = ctx.inputs.saliency("saliency")?;
         let ins = ctx.inputs.instances("instances")?;
-        let f = fuse(&s.b, &ins.merged, &snap.depth, &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
-        self.out = Some(guider_core::perception::PixelField { p: f.p, zbuffer: f.z, stages: Vec::new() });
+        let f = fuse(&s.b, &ins.merged, &snap.depth, &self.cfg)
+            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        self.out = Some(guider_core::perception::PixelField {
+            p: f.p,
+            zbuffer: f.z,
+            stages: Vec::new(),
+        });
         Ok(())
     }
     fn evidence(&self) -> guider_core::Output<'_> {
@@ -180,7 +190,10 @@ impl guider_core::Cue for FusionStage {
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let cfg: SaliencyFusionConfig = guider_core::params::parse(t)?;
     cfg.validate()?;
-    Ok(guider_core::Stage::Cue(Box::new(FusionStage { cfg, out: None })))
+    Ok(guider_core::Stage::Cue(Box::new(FusionStage {
+        cfg,
+        out: None,
+    })))
 }
 
 guider_core::inventory::submit! {

@@ -394,9 +394,15 @@ struct SaliencyStage {
 }
 
 impl guider_core::Cue for SaliencyStage {
-    fn evaluate(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))?;
-        let o = saliency(&snap.rgb, Some(&snap.depth), &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
+            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
+        })?;
+        let o = saliency(&snap.rgb, Some(&snap.depth), &self.cfg)
+            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         self.out = Some(guider_core::perception::SaliencyMap { s: o.s, b: o.b });
         Ok(())
     }
@@ -411,7 +417,10 @@ impl guider_core::Cue for SaliencyStage {
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let cfg: SpectralSaliencyConfig = guider_core::params::parse(t)?;
     cfg.validate()?;
-    Ok(guider_core::Stage::Cue(Box::new(SaliencyStage { cfg, out: None })))
+    Ok(guider_core::Stage::Cue(Box::new(SaliencyStage {
+        cfg,
+        out: None,
+    })))
 }
 
 guider_core::inventory::submit! {

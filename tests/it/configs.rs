@@ -44,8 +44,24 @@ fn built_in_default_is_configs_guider_toml() {
     assert_eq!(
         order,
         [
-            "base", "depth_cloud", "motion_evidence", "motion", "plane", "clusters", "instances", "adv", "bbox", "morph",
-            "saliency", "fused", "cascade", "pool", "synergy", "map", "tcp_kinematics", "eef"
+            "base",
+            "depth_cloud",
+            "motion_evidence",
+            "motion",
+            "plane",
+            "clusters",
+            "instances",
+            "adv",
+            "bbox",
+            "morph",
+            "saliency",
+            "fused",
+            "cascade",
+            "pool",
+            "synergy",
+            "map",
+            "tcp_kinematics",
+            "eef"
         ]
     );
     assert_eq!(plan.dt_ns, 4_000_000);
@@ -146,7 +162,12 @@ fn shipped_scan_and_tool_files_hold_the_paper_values() {
     let scan = guider::scan::load_scan_config(&crate::root().join("configs/scan.toml")).unwrap();
     assert_eq!(scan, guider_cues::scan_fusion::ScanFusionConfig::default());
     assert_eq!((scan.d_min, scan.voxel), (0.30, 0.01));
-    let tool = guider_cues::tool::Tool::load(&crate::root().join("configs/tools/robotiq_2f85.toml")).unwrap();
-    assert_eq!((tool.jaw_opening, tool.finger_thickness, tool.clearance), (0.085, 0.00825, 0.002));
+    let tool =
+        guider_cues::tool::Tool::load(&crate::root().join("configs/tools/robotiq_2f85.toml"))
+            .unwrap();
+    assert_eq!(
+        (tool.jaw_opening, tool.finger_thickness, tool.clearance),
+        (0.085, 0.00825, 0.002)
+    );
     assert_eq!(tool.checks, ["bbox", "morph", "adv"]);
 }

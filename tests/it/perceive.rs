@@ -4,7 +4,9 @@
 
 use std::path::Path;
 
-use guider_render::{d435i_640x480, look_at, render, visible_centroids, Camera, DepthNoise, Scene, SceneObject};
+use guider_render::{
+    d435i_640x480, look_at, render, visible_centroids, Camera, DepthNoise, Scene, SceneObject,
+};
 
 const TABLE_Z: f64 = 0.72;
 
@@ -12,12 +14,21 @@ fn scene() -> Scene {
     Scene::new(vec![
         SceneObject::table_top("table", [0.75, 0.0], [0.8, 1.0], TABLE_Z, [150, 120, 90]),
         SceneObject::cube("cube_yellow", 0.05, [0.66, -0.12, TABLE_Z], [230, 200, 30]),
-        SceneObject::upright_can("coffee_can", 0.06, 0.15, [0.72, 0.13, TABLE_Z], [40, 60, 160]),
+        SceneObject::upright_can(
+            "coffee_can",
+            0.06,
+            0.15,
+            [0.72, 0.13, TABLE_Z],
+            [40, 60, 160],
+        ),
     ])
 }
 
 fn camera() -> Camera {
-    Camera { intrinsics: d435i_640x480(), pose: look_at([-0.05, 0.0, 1.45], [0.68, 0.0, TABLE_Z], [0.0, 0.0, 1.0]).unwrap() }
+    Camera {
+        intrinsics: d435i_640x480(),
+        pose: look_at([-0.05, 0.0, 1.45], [0.68, 0.0, TABLE_Z], [0.0, 0.0, 1.0]).unwrap(),
+    }
 }
 
 /// Renders the scene into the files `guider perceive` reads; returns the truth centroids.
@@ -26,7 +37,8 @@ fn write_inputs(dir: &Path, noise: &DepthNoise) -> Vec<Option<[f64; 3]>> {
     let r = render(&s, &cam, noise, 7).unwrap();
     guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
     guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
-    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i").unwrap();
+    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
     guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
     visible_centroids(&s, &cam).unwrap()
 }
@@ -55,7 +67,13 @@ fn every_object_found_once_near_its_true_centroid_and_feasibility_is_right() {
         let (best, dist) = (1..3)
             .map(|i| {
                 let t = truth[i].unwrap();
-                (i, ((o.centroid[0] - t[0]).powi(2) + (o.centroid[1] - t[1]).powi(2) + (o.centroid[2] - t[2]).powi(2)).sqrt())
+                (
+                    i,
+                    ((o.centroid[0] - t[0]).powi(2)
+                        + (o.centroid[1] - t[1]).powi(2)
+                        + (o.centroid[2] - t[2]).powi(2))
+                    .sqrt(),
+                )
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
@@ -64,25 +82,59 @@ fn every_object_found_once_near_its_true_centroid_and_feasibility_is_right() {
         let f = &o.feasible;
         let want = best == 1;
         for check in ["bbox", "morph", "adv"] {
-            assert_eq!(f.get(check), Some(&want), "{} ({}) by {check}: {f:?}", o.id, names[best]);
+            assert_eq!(
+                f.get(check),
+                Some(&want),
+                "{} ({}) by {check}: {f:?}",
+                o.id,
+                names[best]
+            );
         }
     }
-    assert_eq!(matched[1..], [1, 1], "each object found exactly once: {objs:#?}");
+    assert_eq!(
+        matched[1..],
+        [1, 1],
+        "each object found exactly once: {objs:#?}"
+    );
     // The outputs a person reads.
     let out = d.path().join("out");
     for f in ["objects.json", "plane.json", "clusters.ply", "prompts.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    for stage in ["saliency", "instances", "fused", "center", "bbox", "morph", "adv_obj", "adv_rect", "depth", "floor", "final"] {
-        assert!(out.join("stages").join(format!("{stage}.npy")).is_file(), "stages/{stage}.npy");
-        assert!(out.join("stages").join(format!("{stage}.png")).is_file(), "stages/{stage}.png");
+    for stage in [
+        "saliency",
+        "instances",
+        "fused",
+        "center",
+        "bbox",
+        "morph",
+        "adv_obj",
+        "adv_rect",
+        "depth",
+        "floor",
+        "final",
+    ] {
+        assert!(
+            out.join("stages").join(format!("{stage}.npy")).is_file(),
+            "stages/{stage}.npy"
+        );
+        assert!(
+            out.join("stages").join(format!("{stage}.png")).is_file(),
+            "stages/{stage}.png"
+        );
     }
     // objects.json feeds `guider eef` as it is.
     let objects = guider::io::load_objects(&out.join("objects.json")).unwrap();
     assert_eq!(objects.len(), objs.len());
     // The plane is the table top: normal up, at TABLE_Z.
-    let plane: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("plane.json")).unwrap()).unwrap();
-    let n = plane["normal"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
+    let plane: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plane.json")).unwrap()).unwrap();
+    let n = plane["normal"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect::<Vec<_>>();
     assert!(n[2] > 0.999, "{n:?}");
     assert!((plane["offset"].as_f64().unwrap() + TABLE_Z * n[2]).abs() < 0.003);
 }
@@ -102,17 +154,62 @@ fn bad_snapshots_are_refused_with_the_file_named() {
     let dir = d.path();
     write_inputs(dir, &DepthNoise::none());
     // depth all zero
-    let zero = guider_core::vision::DepthImage { width: 640, height: 480, mm: vec![0; 640 * 480] };
+    let zero = guider_core::vision::DepthImage {
+        width: 640,
+        height: 480,
+        mm: vec![0; 640 * 480],
+    };
     guider::io_vision::save_depth_png(&dir.join("zero.png"), &zero).unwrap();
-    let e = guider::perceive::perceive(&dir.join("rgb.png"), &dir.join("zero.png"), &dir.join("camera.yaml"), None, None, &dir.join("o")).unwrap_err();
-    assert!(e.to_string().contains("zero.png") && e.to_string().contains("no depth reading"), "{e}");
+    let e = guider::perceive::perceive(
+        &dir.join("rgb.png"),
+        &dir.join("zero.png"),
+        &dir.join("camera.yaml"),
+        None,
+        None,
+        &dir.join("o"),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("zero.png") && e.to_string().contains("no depth reading"),
+        "{e}"
+    );
     // RGB and depth of different sizes
-    let small = guider_core::vision::DepthImage { width: 320, height: 240, mm: vec![1000; 320 * 240] };
+    let small = guider_core::vision::DepthImage {
+        width: 320,
+        height: 240,
+        mm: vec![1000; 320 * 240],
+    };
     guider::io_vision::save_depth_png(&dir.join("small.png"), &small).unwrap();
-    let e = guider::perceive::perceive(&dir.join("rgb.png"), &dir.join("small.png"), &dir.join("camera.yaml"), None, None, &dir.join("o")).unwrap_err();
-    assert!(e.to_string().contains("small.png") && e.to_string().contains("same size"), "{e}");
+    let e = guider::perceive::perceive(
+        &dir.join("rgb.png"),
+        &dir.join("small.png"),
+        &dir.join("camera.yaml"),
+        None,
+        None,
+        &dir.join("o"),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("small.png") && e.to_string().contains("same size"),
+        "{e}"
+    );
     // a camera file without intrinsics
-    std::fs::write(dir.join("nocam.yaml"), "image_width: 640\nimage_height: 480\n").unwrap();
-    let e = guider::perceive::perceive(&dir.join("rgb.png"), &dir.join("depth.png"), &dir.join("nocam.yaml"), None, None, &dir.join("o")).unwrap_err();
-    assert!(e.to_string().contains("nocam.yaml") && e.to_string().contains("camera_matrix"), "{e}");
+    std::fs::write(
+        dir.join("nocam.yaml"),
+        "image_width: 640\nimage_height: 480\n",
+    )
+    .unwrap();
+    let e = guider::perceive::perceive(
+        &dir.join("rgb.png"),
+        &dir.join("depth.png"),
+        &dir.join("nocam.yaml"),
+        None,
+        None,
+        &dir.join("o"),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("nocam.yaml") && e.to_string().contains("camera_matrix"),
+        "{e}"
+    );
 }
