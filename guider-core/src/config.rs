@@ -749,7 +749,8 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         for p in spec.params.iter().filter(|p| p.unit == "path") {
             if let Some(toml::Value::String(s)) = t.get_mut(p.key) {
                 let rel = Path::new(s.as_str());
-                if rel.is_relative() {
+                // An empty path keeps its meaning ("use the built-in"); only real paths resolve.
+                if !s.is_empty() && rel.is_relative() {
                     let origin = cx.at(&format!("{key}.{}", p.key)).file;
                     *s = origin
                         .parent()
