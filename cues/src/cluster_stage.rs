@@ -77,10 +77,7 @@ impl ClusterStage {
 impl Cue for ClusterStage {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let cloud = ctx.inputs.cloud("cloud")?;
-        let snap =
-            ctx.obs.snapshot.as_ref().ok_or_else(|| {
-                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-            })?;
+        let snap = ctx.snapshot()?;
         let t = snap.pose.translation.vector;
         let mut out = PointCloud {
             points: cloud.points.clone(),

@@ -74,10 +74,7 @@ struct DepthCloudStage {
 
 impl Cue for DepthCloudStage {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
-        let snap =
-            ctx.obs.snapshot.as_ref().ok_or_else(|| {
-                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-            })?;
+        let snap = ctx.snapshot()?;
         self.cloud = depth_cloud(&snap.depth, &snap.intrinsics, &snap.pose, &self.cfg);
         Ok(())
     }

@@ -68,10 +68,7 @@ impl<C: FeasibilityCheck> FeasibilityStage<C> {
 impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
     fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
         let ins = ctx.inputs.instances("instances")?;
-        let snap =
-            ctx.obs.snapshot.as_ref().ok_or_else(|| {
-                StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-            })?;
+        let snap = ctx.snapshot()?;
         let (w, h) = (ins.merged.width, ins.merged.height);
         let name = self.check.name().to_string();
         let mut feasible_mask = Mask::empty(w, h);

@@ -389,9 +389,7 @@ impl guider_core::Cue for PoolingStage {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let field = ctx.inputs.pixels("cascade")?;
         let ins = ctx.inputs.instances("instances")?;
         let feas = ctx.inputs.feasibility("feasibility")?;

@@ -307,9 +307,7 @@ impl guider_core::Cue for CascadeStage {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let fused = ctx.inputs.pixels("fused")?;
         let feas = ctx.inputs.feasibility("feasibility")?;
         let masks: Vec<(&str, &Mask)> = feas

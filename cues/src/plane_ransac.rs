@@ -589,9 +589,7 @@ impl guider_core::Cue for PlaneRemovalStage {
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         let cloud = ctx.inputs.cloud("cloud")?;
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let t = snap.pose.translation.vector;
         let mut out = guider_core::perception::PointCloud {
             warnings: cloud.warnings.clone(),

@@ -605,9 +605,7 @@ impl guider_core::Cue for SegmentationStage {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let clusters = ctx.inputs.cloud("clusters")?;
         let to_cam = snap.pose.inverse();
         let prompts: Vec<[f64; 2]> = clusters

@@ -165,9 +165,7 @@ impl guider_core::Cue for FusionStage {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let s = ctx.inputs.saliency("saliency")?;
         let ins = ctx.inputs.instances("instances")?;
         let f = fuse(&s.b, &ins.merged, &snap.depth, &self.cfg)

@@ -398,9 +398,7 @@ impl guider_core::Cue for SaliencyStage {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().ok_or_else(|| {
-            guider_core::StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")")
-        })?;
+        let snap = ctx.snapshot()?;
         let o = saliency(&snap.rgb, Some(&snap.depth), &self.cfg)
             .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         self.out = Some(guider_core::perception::SaliencyMap { s: o.s, b: o.b });

@@ -197,6 +197,17 @@ pub struct TickContext<'a> {
     pub inputs: &'a Inputs<'a>,
 }
 
+impl TickContext<'_> {
+    /// The tick's RGB-D snapshot, or an error saying the stage needs one (fire it on the
+    /// `snapshot` event).
+    pub fn snapshot(&self) -> Result<&crate::perception::Snapshot, StageError> {
+        self.obs
+            .snapshot
+            .as_deref()
+            .ok_or_else(|| StageError::msg("needs an RGB-D snapshot (trigger = \"snapshot\")"))
+    }
+}
+
 /// A cue: observations in, fresh evidence out.
 pub trait Cue: Send {
     /// Called once before the first tick.

@@ -222,14 +222,25 @@ fn bad_snapshots_are_refused_with_the_file_named() {
 fn a_bare_table_gives_no_object_and_says_why() {
     let d = crate::tmp();
     let dir = d.path();
-    let s = Scene::new(vec![SceneObject::table_top("table", [0.75, 0.0], [0.8, 1.0], TABLE_Z, [150, 120, 90])]);
+    let s = Scene::new(vec![SceneObject::table_top(
+        "table",
+        [0.75, 0.0],
+        [0.8, 1.0],
+        TABLE_Z,
+        [150, 120, 90],
+    )]);
     let cam = camera();
     let r = render(&s, &cam, &DepthNoise::d435i(), 3).unwrap();
     guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
     guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
-    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i").unwrap();
+    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
     guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
     let out = run(dir);
-    assert!(out.detections.objects.is_empty(), "the bare table became objects: {:#?}", out.detections.objects);
+    assert!(
+        out.detections.objects.is_empty(),
+        "the bare table became objects: {:#?}",
+        out.detections.objects
+    );
     assert!(!out.warnings.is_empty(), "an empty answer must say why");
 }
