@@ -58,8 +58,17 @@ impl From<RunError> for CliError {
     }
 }
 
-fn out_err(p: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
+pub(crate) fn out_err(p: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
     move |e| CliError::Output(p.to_path_buf(), e.to_string())
+}
+
+/// A bad input file with no line to point at.
+pub(crate) fn input_err(file: &Path, msg: impl Into<String>) -> CliError {
+    CliError::Input(InputError {
+        file: file.to_path_buf(),
+        line: None,
+        msg: msg.into(),
+    })
 }
 
 /// The registry of every linked plugin.
@@ -152,20 +161,10 @@ pub fn nav(
     let map_ctx = MapContext::new(grid, plan.map.object_max_extent);
     let odom_samples = io::load_odom(odom)?;
     let path_xy: Vec<[f64; 2]> = odom_samples.iter().map(|o| [o.x, o.y]).collect();
-    let streams = Streams::new(odom_samples, Vec::new()).map_err(|m| {
-        CliError::Input(InputError {
-            file: odom.to_path_buf(),
-            line: None,
-            msg: m,
-        })
-    })?;
-    streams.tick_count(plan.dt_ns).map_err(|m| {
-        CliError::Input(InputError {
-            file: odom.to_path_buf(),
-            line: None,
-            msg: m,
-        })
-    })?;
+    let streams = Streams::new(odom_samples, Vec::new()).map_err(|m| input_err(odom, m))?;
+    streams
+        .tick_count(plan.dt_ns)
+        .map_err(|m| input_err(odom, m))?;
     let regions = RegionIndex::new(&plan.regions, &map_ctx);
     let names: Vec<String> = plan.stages.iter().map(|s| s.name.clone()).collect();
     let grid_stages: Vec<usize> = (0..plan.stages.len())
@@ -276,20 +275,10 @@ pub fn eef(
     let obj_stage = plan.objects.expect("kept");
     let objs = io::load_objects(objects)?;
     let samples = io::load_tcp(tcp)?;
-    let streams = Streams::new(Vec::new(), samples).map_err(|m| {
-        CliError::Input(InputError {
-            file: tcp.to_path_buf(),
-            line: None,
-            msg: m,
-        })
-    })?;
-    streams.tick_count(plan.dt_ns).map_err(|m| {
-        CliError::Input(InputError {
-            file: tcp.to_path_buf(),
-            line: None,
-            msg: m,
-        })
-    })?;
+    let streams = Streams::new(Vec::new(), samples).map_err(|m| input_err(tcp, m))?;
+    streams
+        .tick_count(plan.dt_ns)
+        .map_err(|m| input_err(tcp, m))?;
     let mut pipeline = Pipeline::new(plan);
     pipeline
         .setup(None, Some(&objs))

@@ -8,8 +8,7 @@ use guider_core::perception::{Detections, PointCloud, Snapshot};
 use guider_core::vision::{FloatMap, Pose};
 use guider_core::{Output, Pipeline, PortKind, Streams};
 
-use crate::commands::{load_plan, CliError};
-use crate::io::InputError;
+use crate::commands::{input_err as input, load_plan, out_err, CliError};
 
 /// What `guider perceive` produced.
 #[derive(Debug, Clone)]
@@ -18,18 +17,6 @@ pub struct PerceiveSummary {
     pub detections: Detections,
     /// Warnings worth a line on stderr.
     pub warnings: Vec<String>,
-}
-
-fn out_err(p: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
-    move |e| CliError::Output(p.to_path_buf(), e.to_string())
-}
-
-fn input(file: &Path, msg: impl Into<String>) -> CliError {
-    CliError::Input(InputError {
-        file: file.to_path_buf(),
-        line: None,
-        msg: msg.into(),
-    })
 }
 
 /// `guider perceive --rgb RGB.png --depth DEPTH.png --camera CAM.yaml [--pose POSE.json]

@@ -14,7 +14,7 @@ use guider_core::{ConfigError, ParamError};
 use guider_cues::scan_fusion::{view_points, ScanFusionConfig, View};
 use guider_cues::voxel_grid::voxel_downsample;
 
-use crate::commands::CliError;
+use crate::commands::{input_err as input, CliError};
 use crate::io::InputError;
 use crate::io_vision::{load_camera_info, load_depth_png, load_pose_json};
 use crate::ply::write_ply;
@@ -44,14 +44,6 @@ pub struct ViewFiles {
 }
 
 const PARTS: [&str; 3] = ["depth.png", "camera.yaml", "pose.json"];
-
-fn input(file: &Path, msg: impl Into<String>) -> CliError {
-    CliError::Input(InputError {
-        file: file.to_path_buf(),
-        line: None,
-        msg: msg.into(),
-    })
-}
 
 /// Finds every view in `dir`, sorted by k.
 ///
