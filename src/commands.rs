@@ -83,9 +83,11 @@ pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
     let reg = registry()?;
     Ok(match config {
         Some(p) => load_config(p, reg)?,
+        // The built-in config's relative paths (its tool files) resolve against the source
+        // tree's `configs/`, where the text came from, so that it runs from any working folder.
         None => load_config_str(
             DEFAULT_CONFIG,
-            Path::new("configs/guider.toml (built in)"),
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/guider.toml (built in)"),
             reg,
         )?,
     })

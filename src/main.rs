@@ -84,6 +84,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Print each perception stage's wall time to stderr.
+        #[arg(long)]
+        timings: bool,
     },
     /// Validate a pipeline config.
     Check {
@@ -139,12 +142,22 @@ fn main() -> ExitCode {
             pose,
             config,
             out,
+            timings,
         } => {
             guider::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
                 .map(|s| {
                     let mut text = String::new();
                     for w in &s.warnings {
                         eprintln!("warning: {w}");
+                    }
+                    if *timings {
+                        for t in &s.stage_times {
+                            eprintln!(
+                                "timing: {:<28} {:>9.2} ms",
+                                t.name,
+                                t.total.as_secs_f64() * 1e3
+                            );
+                        }
                     }
                     text += &format!(
                         "{} objects; outputs in {}\n",

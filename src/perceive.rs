@@ -17,6 +17,8 @@ pub struct PerceiveSummary {
     pub detections: Detections,
     /// Warnings worth a line on stderr.
     pub warnings: Vec<String>,
+    /// Wall time of each perception stage (for `--timings`; not part of any output file).
+    pub stage_times: Vec<guider_core::StageTime>,
 }
 
 /// `guider perceive --rgb RGB.png --depth DEPTH.png --camera CAM.yaml [--pose POSE.json]
@@ -81,14 +83,8 @@ pub fn perceive(
         intrinsics,
         pose,
     });
-    let streams = Streams::new(Vec::new(), Vec::new())
-        .and_then(|s| s.with_snapshots(vec![snap.clone()]))
-        .map_err(CliError::Run)?;
-    let mut pipeline = Pipeline::new(plan);
-    pipeline
-        .setup(None, None)
-        .map_err(|e| CliError::Run(e.to_string()))?;
-    pipeline.run(&streams, |_, _| Ok::<(), CliError>(()))?;
+    let pipeline = run_snapshot(plan, snap.clone())?;
+    let stage_times = pipeline.stage_times();
 
     std::fs::create_dir_all(out.join("stages")).map_err(out_err(out))?;
     let plan = pipeline.plan();
@@ -201,7 +197,23 @@ pub fn perceive(
     Ok(PerceiveSummary {
         detections,
         warnings,
+        stage_times,
     })
+}
+
+/// Runs the perception stages of `plan` on one snapshot, with per-stage profiling on; writes
+/// nothing. The stage outputs are read from the returned pipeline's handles.
+pub fn run_snapshot(plan: guider_core::Plan, snap: Arc<Snapshot>) -> Result<Pipeline, CliError> {
+    let streams = Streams::new(Vec::new(), Vec::new())
+        .and_then(|s| s.with_snapshots(vec![snap]))
+        .map_err(CliError::Run)?;
+    let mut pipeline = Pipeline::new(plan);
+    pipeline.set_profiling(true);
+    pipeline
+        .setup(None, None)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    pipeline.run(&streams, |_, _| Ok::<(), CliError>(()))?;
+    Ok(pipeline)
 }
 
 /// Where `perceive` writes a stage map.

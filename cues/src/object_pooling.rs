@@ -20,7 +20,10 @@
 //!    cascade differ from their blob by a factor λ_out/λ_in = 1/3 per feasibility mask, or 0.6/0.9
 //!    from the 2D fusion combined with one, far below 0.5. `otsu_max_ratio = 1` applies every
 //!    split (the literal reading);
-//! 3. connected components again on what is left; drop `< n_min` again;
+//! 3. connected components again on what is left; drop `< n_min` again; with
+//!    `regroup = "instance"` (default; docs/paper-notes.md P32) the pieces lying on one instance
+//!    mask are one object again;
+//!    with a table plane wired, objects without 3D support above it are dropped (P31);
 //! 4. `g_raw = min P*` per component; sort by g_raw descending, ties by the component's first
 //!    pixel in raster order;
 //! 5. with R = {i : g_i > τ_rs}, `g_lo = min_R g`, `g_hi = max_R g`:
@@ -31,6 +34,16 @@ use guider_core::vision::{FloatMap, Mask};
 use guider_core::{ParamError, ParamSpec, Range};
 use serde::Deserialize;
 use std::collections::VecDeque;
+
+/// See [`ObjectPoolingConfig::regroup`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regroup {
+    /// The pieces lying on one instance mask form one object.
+    Instance,
+    /// Every piece is an object.
+    None,
+}
 
 /// Parameters of `manip.object_pooling`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -52,6 +65,20 @@ pub struct ObjectPoolingConfig {
     pub g_min: f64,
     /// g_max: upper end of the rescaled range; unit 1; default 0.7; range [0, 1].
     pub g_max: f64,
+    /// What becomes of the pieces left after the Otsu pass (docs/paper-notes.md P32):
+    /// `"instance"` (default) makes the pieces lying on one instance mask one object again, so
+    /// that an object the grasp rectangles cut into strips stays whole while two objects joined
+    /// by a halo still separate; `"none"` keeps each piece an object (the literal "connected
+    /// components computed again").
+    pub regroup: Regroup,
+    /// 3D support (guider's addition, docs/paper-notes.md P31): a component is kept only if at
+    /// least this share of its pixels with a depth reading lie more than `support_height` above
+    /// the table plane (none with a reading: dropped). Applies only when a plane stage is wired
+    /// into the `plane` port; 0 turns the rule off. Unit 1; default 0.5; range [0, 1].
+    pub min_support: f64,
+    /// Height above the table plane a pixel's 3D point needs to count as support; m; default
+    /// 0.005 (the plane removal's 5 mm); range [0, inf).
+    pub support_height: f64,
 }
 
 impl Default for ObjectPoolingConfig {
@@ -64,6 +91,9 @@ impl Default for ObjectPoolingConfig {
             tau_rs: 0.05,
             g_min: 0.5,
             g_max: 0.7,
+            regroup: Regroup::Instance,
+            min_support: 0.5,
+            support_height: 0.005,
         }
     }
 }
@@ -78,6 +108,11 @@ impl ObjectPoolingConfig {
         Range::UNIT_OPEN_CLOSED.check("otsu_max_ratio", self.otsu_max_ratio)?;
         Range::NON_NEGATIVE.check("tau_rs", self.tau_rs)?;
         Range::UNIT.check("g_min", self.g_min)?;
+        Range::UNIT.check("min_support", self.min_support)?;
+        Range::NON_NEGATIVE.check("support_height", self.support_height)?;
+        if self.support_height.is_infinite() {
+            return Err(ParamError::new("support_height", "must be finite"));
+        }
         Range::UNIT.check("g_max", self.g_max)?;
         if self.g_min > self.g_max {
             return Err(ParamError::new(
@@ -147,6 +182,30 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "[0, 1]",
         doc: "upper end of the rescaled object scores (a single object gets g_max)",
     },
+    ParamSpec {
+        key: "regroup",
+        symbol: "-",
+        unit: "-",
+        default: "\"instance\"",
+        range: "\"instance\" | \"none\"",
+        doc: "pieces left by Otsu on one instance mask: one object again (instance) or one each (none)",
+    },
+    ParamSpec {
+        key: "min_support",
+        symbol: "-",
+        unit: "1",
+        default: "0.5",
+        range: "[0, 1]",
+        doc: "with a plane wired: share of a component's depth pixels that must lie above the table (0 = off)",
+    },
+    ParamSpec {
+        key: "support_height",
+        symbol: "-",
+        unit: "m",
+        default: "0.005",
+        range: "[0, inf)",
+        doc: "height above the table plane that counts as 3D support",
+    },
 ];
 
 /// One pooled object.
@@ -171,6 +230,28 @@ pub struct Pooling {
     pub objects: Vec<PooledObject>,
     /// G: each object's pixels set to its g, 0 elsewhere.
     pub g_map: FloatMap,
+    /// Components (after the Otsu pass and the size filter) dropped for lack of 3D support.
+    pub unsupported: usize,
+}
+
+/// Per pixel, what the depth image says about 3D support (see
+/// [`ObjectPoolingConfig::min_support`]); both buffers row-major at the map's size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Support {
+    /// The pixel has a depth reading.
+    pub measured: Vec<bool>,
+    /// Its 3D point lies more than `support_height` above the table plane.
+    pub above: Vec<bool>,
+}
+
+impl Support {
+    /// Whether `pixels` are supported: a share ≥ `min_support` of those with a reading lie above
+    /// the plane, and at least one has a reading.
+    pub fn holds(&self, pixels: &[usize], min_support: f64) -> bool {
+        let measured = pixels.iter().filter(|&&i| self.measured[i]).count();
+        let above = pixels.iter().filter(|&&i| self.above[i]).count();
+        measured > 0 && above as f64 >= min_support * measured as f64
+    }
 }
 
 /// Bad input to the pooling.
@@ -269,6 +350,23 @@ pub fn otsu_split(values: &[f64]) -> Option<(f64, f64, f64)> {
 /// # Returns
 /// The objects, sorted, and the map G.
 pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, PoolingError> {
+    pool_supported(p_star, cfg, None, None)
+}
+
+/// The label of a pixel on no instance, in [`pool_supported`]'s `instances`.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// [`pool`] with guider's two additions after step 3: with `cfg.regroup = instance` and
+/// per-pixel instance labels (`NO_INSTANCE` off every instance), the pieces lying on one instance
+/// become one object again (P32); a component that `support` does not hold (at
+/// `cfg.min_support`) is dropped before the scores are rescaled (P31). With both `None` this is
+/// plain [`pool`].
+pub fn pool_supported(
+    p_star: &FloatMap,
+    cfg: &ObjectPoolingConfig,
+    support: Option<&Support>,
+    instances: Option<&[u32]>,
+) -> Result<Pooling, PoolingError> {
     let (w, h) = (p_star.width as usize, p_star.height as usize);
     let n = w * h;
     if p_star.data.len() != n {
@@ -277,6 +375,24 @@ pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, Poo
             width: p_star.width,
             height: p_star.height,
         });
+    }
+    if let Some(s) = support {
+        if s.measured.len() != n || s.above.len() != n {
+            return Err(PoolingError::BadBuffer {
+                len: s.measured.len().min(s.above.len()),
+                width: p_star.width,
+                height: p_star.height,
+            });
+        }
+    }
+    if let Some(l) = instances {
+        if l.len() != n {
+            return Err(PoolingError::BadBuffer {
+                len: l.len(),
+                width: p_star.width,
+                height: p_star.height,
+            });
+        }
     }
     if let Some((index, &value)) = p_star
         .data
@@ -317,9 +433,54 @@ pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, Poo
         pixels: Vec<usize>,
         g_raw: f64,
     }
-    let mut raw: Vec<Raw> = components8(&keep, w, h)
+    let mut pieces: Vec<Vec<usize>> = components8(&keep, w, h)
         .into_iter()
         .filter(|c| c.len() >= cfg.n_min)
+        .collect();
+    if let (Regroup::Instance, Some(labels)) = (cfg.regroup, instances) {
+        // Pieces of one instance (the Otsu pass can cut an object into its grasp-rectangle
+        // strips) are one object again: each piece joins the instance it overlaps most (ties to
+        // the lower label); a piece on no instance stays alone. Groups keep the order of their
+        // first piece, pixels are kept in raster order.
+        let mut groups: Vec<(u32, Vec<usize>)> = Vec::new();
+        for piece in pieces {
+            let mut counts: Vec<(u32, usize)> = Vec::new();
+            for &i in &piece {
+                let l = labels[i];
+                if l != NO_INSTANCE {
+                    match counts.iter_mut().find(|(cl, _)| *cl == l) {
+                        Some((_, c)) => *c += 1,
+                        None => counts.push((l, 1)),
+                    }
+                }
+            }
+            let best = counts
+                .iter()
+                .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+                .map(|&(l, _)| l);
+            match best.and_then(|b| groups.iter_mut().find(|(gb, _)| *gb == b)) {
+                Some((_, px)) => px.extend(piece),
+                None => groups.push((best.unwrap_or(NO_INSTANCE), piece)),
+            }
+        }
+        pieces = groups
+            .into_iter()
+            .map(|(_, mut px)| {
+                px.sort_unstable();
+                px
+            })
+            .collect();
+    }
+    let mut unsupported = 0usize;
+    let mut raw: Vec<Raw> = pieces
+        .into_iter()
+        .filter(|c| match support {
+            Some(s) if cfg.min_support > 0.0 && !s.holds(c, cfg.min_support) => {
+                unsupported += 1;
+                false
+            }
+            _ => true,
+        })
         .map(|pixels| {
             let g_raw = pixels.iter().map(|&i| p[i]).fold(f64::INFINITY, f64::min);
             Raw { pixels, g_raw }
@@ -374,7 +535,44 @@ pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, Poo
             }
         })
         .collect();
-    Ok(Pooling { objects, g_map })
+    Ok(Pooling {
+        objects,
+        g_map,
+        unsupported,
+    })
+}
+
+/// Per pixel of the snapshot: whether it has a depth reading and whether its 3D point (in the
+/// snapshot's base frame, where the plane is) lies more than `height` above the plane.
+pub fn support_map(
+    snap: &guider_core::perception::Snapshot,
+    plane: &guider_core::perception::PlaneInfo,
+    height: f64,
+) -> Support {
+    let (w, h) = (snap.depth.width, snap.depth.height);
+    let n = (w as usize) * (h as usize);
+    let mut s = Support {
+        measured: vec![false; n],
+        above: vec![false; n],
+    };
+    for v in 0..h {
+        for u in 0..w {
+            if let Some(z) = snap.depth.metres(u, v) {
+                let i = (v as usize) * (w as usize) + u as usize;
+                let p = guider_core::vision::transform(
+                    &snap.pose,
+                    snap.intrinsics.reproject(u as f64, v as f64, z),
+                );
+                let d = plane.normal[0] * p[0]
+                    + plane.normal[1] * p[1]
+                    + plane.normal[2] * p[2]
+                    + plane.offset;
+                s.measured[i] = true;
+                s.above[i] = d > height;
+            }
+        }
+    }
+    s
 }
 
 /// `perc.object_pooling`: connected-object pooling into the object list, each object with its 3D
@@ -393,11 +591,33 @@ impl guider_core::Cue for PoolingStage {
         let field = ctx.inputs.pixels("cascade")?;
         let ins = ctx.inputs.instances("instances")?;
         let feas = ctx.inputs.feasibility("feasibility")?;
-        let pooled =
-            pool(&field.p, &self.cfg).map_err(|e| guider_core::StageError::msg(e.to_string()))?;
+        let plane = ctx
+            .inputs
+            .clouds("plane")?
+            .into_iter()
+            .find_map(|c| c.plane);
+        let support = plane.map(|pl| support_map(snap, &pl, self.cfg.support_height));
         let candidates = crate::candidates::components(&ins.merged);
+        let mut labels = vec![NO_INSTANCE; field.p.data.len()];
+        for (j, c) in candidates.iter().enumerate() {
+            for (l, &m) in labels.iter_mut().zip(&c.data) {
+                if m {
+                    *l = j as u32;
+                }
+            }
+        }
+        let pooled = pool_supported(&field.p, &self.cfg, support.as_ref(), Some(&labels))
+            .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         let mut out = guider_core::perception::Detections::default();
-        for (k, o) in pooled.objects.into_iter().enumerate() {
+        if pooled.unsupported > 0 {
+            out.warnings.push(format!(
+                "{} salient region(s) dropped: less than {} of their depth pixels stand more than {} m above the table plane",
+                pooled.unsupported, self.cfg.min_support, self.cfg.support_height
+            ));
+        }
+        let mut no_depth = 0usize;
+        for o in pooled.objects {
+            let k = out.objects.len();
             // 3D centroid: mean base-frame point of the object's pixels with a depth reading.
             let (mut sum, mut n) = ([0.0f64; 3], 0usize);
             for (i, _) in o.mask.data.iter().enumerate().filter(|(_, &m)| m) {
@@ -411,11 +631,12 @@ impl guider_core::Cue for PoolingStage {
                     n += 1;
                 }
             }
-            let centroid = if n > 0 {
-                sum.map(|s| s / n as f64)
-            } else {
-                [f64::NAN; 3]
-            };
+            if n == 0 {
+                // No 3D point: no centroid for the end-effector layer, so not an object.
+                no_depth += 1;
+                continue;
+            }
+            let centroid = sum.map(|s| s / n as f64);
             // Verdicts: those of the candidate object that overlaps this object most.
             let best = candidates
                 .iter()
@@ -443,11 +664,6 @@ impl guider_core::Cue for PoolingStage {
                     )
                 })
                 .collect();
-            if n == 0 {
-                out.warnings.push(format!(
-                    "object obj_{k} has no depth reading; its centroid is unknown"
-                ));
-            }
             out.objects.push(guider_core::perception::Detection {
                 id: format!("obj_{k}"),
                 pixels: o.pixels,
@@ -457,6 +673,11 @@ impl guider_core::Cue for PoolingStage {
                 g: o.g,
                 feasible,
             });
+        }
+        if no_depth > 0 {
+            out.warnings.push(format!(
+                "{no_depth} salient region(s) dropped: no depth reading, so no 3D centroid"
+            ));
         }
         self.out = out;
         Ok(())
@@ -485,6 +706,7 @@ guider_core::inventory::submit! {
             guider_core::PortSpec { name: "cascade", kind: guider_core::PortKind::Pixels, many: false, doc: "the cascade's final field P*" },
             guider_core::PortSpec { name: "instances", kind: guider_core::PortKind::Instances, many: false, doc: "instance masks (the candidate objects the verdicts refer to)" },
             guider_core::PortSpec { name: "feasibility", kind: guider_core::PortKind::Feasibility, many: true, doc: "feasibility verdicts to attach to each object" },
+            guider_core::PortSpec { name: "plane", kind: guider_core::PortKind::Cloud, many: true, doc: "the plane-removal stage (zero or one): with one, a component needs 3D support above its table plane" },
         ],
         output: guider_core::PortKind::Detections,
         build,
@@ -511,6 +733,128 @@ mod tests {
 
     fn set(m: &mut FloatMap, u: u32, v: u32, val: f32) {
         m.data[(v * m.width + u) as usize] = val;
+    }
+
+    /// One 20×4 blob: two bright 4×4 strips (0.9) joined by a dim bar (0.2). Otsu (halo ratio
+    /// 0.2/0.9 < 0.5) removes the bar and leaves two pieces of 16 px each.
+    fn striped() -> FloatMap {
+        let mut m = map(30, 10);
+        fill(&mut m, 2..22, 3..7, 0.2);
+        fill(&mut m, 2..6, 3..7, 0.9);
+        fill(&mut m, 18..22, 3..7, 0.9);
+        m
+    }
+
+    #[test]
+    fn pieces_on_one_instance_are_one_object_unless_regroup_is_none() {
+        let cfg = ObjectPoolingConfig::default();
+        // The whole blob is instance 4; the left strip also touches instance 2 at 3 pixels.
+        let mut labels = vec![NO_INSTANCE; 300];
+        for v in 3..7 {
+            for u in 2..22 {
+                labels[v * 30 + u] = 4;
+            }
+        }
+        for u in 2..5 {
+            labels[3 * 30 + u] = 2;
+        }
+        let one = pool_supported(&striped(), &cfg, None, Some(&labels)).unwrap();
+        assert_eq!(one.objects.len(), 1);
+        assert_eq!(one.objects[0].pixels, 32);
+        assert_eq!(one.objects[0].bbox, [2, 3, 21, 6]);
+        // One relevant object (g_raw = 0.9 > τ_rs) gets g_max.
+        assert_eq!(one.objects[0].g, 0.7);
+        let literal = ObjectPoolingConfig {
+            regroup: Regroup::None,
+            ..cfg
+        };
+        let two = pool_supported(&striped(), &literal, None, Some(&labels)).unwrap();
+        assert_eq!(two.objects.len(), 2);
+        assert_eq!(two.objects[0].bbox, [2, 3, 5, 6]);
+        assert_eq!(two.objects[1].bbox, [18, 3, 21, 6]);
+        // Without instance labels (the saliency-only ablation) nothing regroups.
+        assert_eq!(pool(&striped(), &cfg).unwrap().objects.len(), 2);
+        // Two strips on two instances stay two objects.
+        for v in 3..7 {
+            for u in 12..22 {
+                labels[v * 30 + u] = 7;
+            }
+        }
+        let sep = pool_supported(&striped(), &cfg, None, Some(&labels)).unwrap();
+        assert_eq!(sep.objects.len(), 2);
+        assert!(pool_supported(&striped(), &cfg, None, Some(&labels[..10])).is_err());
+    }
+
+    #[test]
+    fn unsupported_objects_are_dropped_before_the_rescale() {
+        // Two separate blobs: A (left, 0.9) stands on the table, B (right, 0.5) has 3 of its 16
+        // depth pixels above it (3/16 < 0.5) and goes; A alone is then rescaled to g_max.
+        let mut m = map(30, 10);
+        fill(&mut m, 2..6, 3..7, 0.9);
+        fill(&mut m, 18..22, 3..7, 0.5);
+        let n = 300;
+        let mut sup = Support {
+            measured: vec![true; n],
+            above: vec![false; n],
+        };
+        for v in 3..7 {
+            for u in 2..6 {
+                sup.above[v * 30 + u] = true;
+            }
+        }
+        for u in 18..21 {
+            sup.above[3 * 30 + u] = true;
+        }
+        let cfg = ObjectPoolingConfig::default();
+        let out = pool_supported(&m, &cfg, Some(&sup), None).unwrap();
+        assert_eq!(out.unsupported, 1);
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(out.objects[0].bbox, [2, 3, 5, 6]);
+        assert_eq!(out.objects[0].g, 0.7);
+        // Without the rule both stay and are rescaled over [0.5, 0.9]: 0.7 and 0.5.
+        let plain = pool(&m, &cfg).unwrap();
+        assert_eq!(plain.objects.len(), 2);
+        assert_eq!(plain.objects[1].g, 0.5);
+        // min_support = 0 turns it off; 8 of 16 above (exactly one half) is supported.
+        let off = ObjectPoolingConfig {
+            min_support: 0.0,
+            ..cfg.clone()
+        };
+        assert_eq!(
+            pool_supported(&m, &off, Some(&sup), None)
+                .unwrap()
+                .objects
+                .len(),
+            2
+        );
+        for u in 18..22 {
+            sup.above[4 * 30 + u] = true;
+        }
+        sup.above[3 * 30 + 21] = true;
+        assert_eq!(
+            pool_supported(&m, &cfg, Some(&sup), None)
+                .unwrap()
+                .unsupported,
+            0
+        );
+        // No depth reading at all: unsupported.
+        let blind = Support {
+            measured: vec![false; n],
+            above: vec![false; n],
+        };
+        assert_eq!(
+            pool_supported(&m, &cfg, Some(&blind), None)
+                .unwrap()
+                .objects
+                .len(),
+            0
+        );
+        // A support map of the wrong size is refused.
+        let short = Support {
+            measured: vec![true; 5],
+            above: vec![true; 5],
+        };
+        assert!(pool_supported(&m, &cfg, Some(&short), None).is_err());
     }
 
     #[test]
@@ -716,7 +1060,10 @@ mod tests {
                 "otsu_max_ratio",
                 "tau_rs",
                 "g_min",
-                "g_max"
+                "g_max",
+                "regroup",
+                "min_support",
+                "support_height"
             ]
         );
     }

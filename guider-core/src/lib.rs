@@ -36,6 +36,6 @@ pub use plugin::{
 };
 pub use region::{Region, RegionIndex, RegionReadout, Shape};
 pub use registry::Registry;
-pub use schedule::{Pipeline, TickReport};
+pub use schedule::{Pipeline, StageTime, TickReport};
 
 pub use inventory;

@@ -140,6 +140,16 @@ impl<'a> Inputs<'a> {
             o => Err(Self::wrong(name, PortKind::Cloud, o.kind())),
         }
     }
+    /// Every point cloud wired into a many-port, in wiring order (an empty list is allowed).
+    pub fn clouds(&self, name: &str) -> Result<Vec<&crate::perception::PointCloud>, StageError> {
+        self.port(name)?
+            .iter()
+            .map(|h| match h.output() {
+                Output::Cloud(c) => Ok(c),
+                o => Err(Self::wrong(name, PortKind::Cloud, o.kind())),
+            })
+            .collect()
+    }
     /// A saliency input.
     pub fn saliency(&self, name: &str) -> Result<&crate::perception::SaliencyMap, StageError> {
         match self.one(name)? {

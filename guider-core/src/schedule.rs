@@ -34,6 +34,19 @@ pub struct TickReport<'a> {
 pub struct Pipeline {
     plan: Plan,
     fired: Vec<bool>,
+    /// Per stage: (calls, total wall time), kept only when profiling is on.
+    profile: Option<Vec<(u64, std::time::Duration)>>,
+}
+
+/// One stage's share of a profiled run (see [`Pipeline::set_profiling`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageTime {
+    /// The stage's name in the config.
+    pub name: String,
+    /// How many times it fired.
+    pub calls: u64,
+    /// Total wall time of its `fire` calls.
+    pub total: std::time::Duration,
 }
 
 impl Pipeline {
@@ -43,7 +56,31 @@ impl Pipeline {
         Self {
             plan,
             fired: vec![false; n],
+            profile: None,
         }
+    }
+
+    /// Turns per-stage wall-time measurement on or off (off by default). The times are for
+    /// reports and benchmarks only: no stage sees them, so the outputs stay bit-identical.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profile = on.then(|| vec![(0, std::time::Duration::ZERO); self.plan.stages.len()]);
+    }
+
+    /// Per-stage times since profiling was turned on, in execution order (empty when off).
+    pub fn stage_times(&self) -> Vec<StageTime> {
+        let Some(p) = &self.profile else {
+            return Vec::new();
+        };
+        self.plan
+            .stages
+            .iter()
+            .zip(p)
+            .map(|(s, &(calls, total))| StageTime {
+                name: s.name.clone(),
+                calls,
+                total,
+            })
+            .collect()
     }
 
     /// The plan.
@@ -157,7 +194,13 @@ impl Pipeline {
                     obs: &obs,
                     inputs: &inputs,
                 };
-                me.stage.fire(&ctx).map_err(|mut e| {
+                let started = self.profile.as_ref().map(|_| std::time::Instant::now());
+                let result = me.stage.fire(&ctx);
+                if let (Some(p), Some(t)) = (self.profile.as_mut(), started) {
+                    p[i].0 += 1;
+                    p[i].1 += t.elapsed();
+                }
+                result.map_err(|mut e| {
                     e.stage = me.name.clone();
                     E::from(RunError::Stage(e))
                 })?;

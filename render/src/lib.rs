@@ -61,6 +61,7 @@ mod pose_serde;
 mod raycast;
 mod render;
 mod scene;
+pub mod test_scenes;
 
 #[cfg(test)]
 mod tests;

@@ -214,11 +214,10 @@ fn bad_snapshots_are_refused_with_the_file_named() {
     );
 }
 
-/// Known failure, left for the next session (see the issue note): with no object on the table the
-/// classical saliency stand-in still stretches whatever contrast there is (table edge against the
-/// background) to [0, 1], and the floored P = 0.01 regions pool into large weak objects.
+/// With no object on the table the classical saliency still stretches whatever contrast there is
+/// (the table's edge against the background) to [0, 1]; the pooling's 3D-support rule (P31) must
+/// drop those regions, and the answer must say why it is empty.
 #[test]
-#[ignore = "known failure: saliency on a bare table yields weak background objects (issue 3 note)"]
 fn a_bare_table_gives_no_object_and_says_why() {
     let d = crate::tmp();
     let dir = d.path();
@@ -242,5 +241,122 @@ fn a_bare_table_gives_no_object_and_says_why() {
         "the bare table became objects: {:#?}",
         out.detections.objects
     );
-    assert!(!out.warnings.is_empty(), "an empty answer must say why");
+    let said = |w: &str| out.warnings.iter().any(|x| x.contains(w));
+    assert!(said("no object points to cluster"), "{:?}", out.warnings);
+    assert!(said("salient region(s) dropped"), "{:?}", out.warnings);
+    assert!(said("no object found"), "{:?}", out.warnings);
+}
+
+/// The five-object scene (two cubes, a coffee can, a fruit and a compound drill): every object is
+/// found exactly once, nothing else is, and each centroid lies near the truth.
+#[test]
+fn five_objects_each_found_once() {
+    let d = crate::tmp();
+    let dir = d.path();
+    let (s, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = render(&s, &cam, &DepthNoise::d435i(), 7).unwrap();
+    guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
+    guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
+    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
+    guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
+    let truth = visible_centroids(&s, &cam).unwrap();
+    let out = run(dir);
+    let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
+    let mut matched = vec![Vec::new(); names.len()];
+    for o in &out.detections.objects {
+        let (best, dist) = (1..names.len())
+            .map(|i| {
+                let t = truth[i].unwrap();
+                let d2: f64 = (0..3).map(|k| (o.centroid[k] - t[k]).powi(2)).sum();
+                (i, d2.sqrt())
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        matched[best].push((o.id.clone(), dist));
+    }
+    for i in 1..names.len() {
+        assert_eq!(matched[i].len(), 1, "{}: {:?}", names[i], matched);
+        // The drill's mask holds its handle and base but not its barrel (the region growing
+        // stops at the depth step between them), so its centroid is 2.2 cm off: bounded here
+        // at 3 cm, not the 1 cm of the simple shapes (a known gap, see the issue note).
+        let bound = if names[i] == "drill" { 0.03 } else { 0.01 };
+        assert!(
+            matched[i][0].1 < bound,
+            "{}: centroid {} m from the truth",
+            names[i],
+            matched[i][0].1
+        );
+    }
+}
+
+/// Item 12: a snapshot with too few depth readings for a plane, and one whose object points form
+/// no cluster, give an empty object list and a warning that says so (no error, no panic).
+#[test]
+fn no_plane_or_no_cluster_is_reported_not_an_error() {
+    // No plane: 10 pixels with depth, fewer than the r = 16 points a hypothesis needs.
+    let d = crate::tmp();
+    let dir = d.path();
+    write_inputs(dir, &DepthNoise::d435i());
+    let mut depth = guider::io_vision::load_depth_png(&dir.join("depth.png")).unwrap();
+    let w = depth.width as usize;
+    for (i, px) in depth.mm.iter_mut().enumerate() {
+        if !(i / w == 240 && (300..310).contains(&(i % w))) {
+            *px = 0;
+        }
+    }
+    guider::io_vision::save_depth_png(&dir.join("depth.png"), &depth).unwrap();
+    let out = run(dir);
+    assert!(
+        out.detections.objects.is_empty(),
+        "{} objects, warnings {:?}",
+        out.detections.objects.len(),
+        out.warnings
+    );
+    assert!(
+        out.warnings
+            .iter()
+            .any(|w| w.contains("plane removal") && w.contains("16")),
+        "{:?}",
+        out.warnings
+    );
+
+    // No cluster: min_cluster_size above the number of object points. Without clusters there
+    // are no prompts and no instance masks; saliency alone may still find the real objects (the
+    // paper's P = 0.6 for one agreeing cue), and nothing that is not one.
+    let d = crate::tmp();
+    let dir = d.path();
+    let truth = write_inputs(dir, &DepthNoise::d435i());
+    let base = std::fs::canonicalize("configs/guider.toml").unwrap();
+    std::fs::write(
+        dir.join("big_clusters.toml"),
+        format!(
+            "extends = {:?}\n[stages.clusters]\nmin_cluster_size = 1000000\n",
+            base.display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = guider::perceive::perceive(
+        &dir.join("rgb.png"),
+        &dir.join("depth.png"),
+        &dir.join("camera.yaml"),
+        Some(&dir.join("pose.json")),
+        Some(&dir.join("big_clusters.toml")),
+        &dir.join("out"),
+    )
+    .unwrap();
+    for o in &out.detections.objects {
+        let near = truth[1..]
+            .iter()
+            .flatten()
+            .any(|t| (0..3).map(|k| (o.centroid[k] - t[k]).powi(2)).sum::<f64>() < 0.02f64.powi(2));
+        assert!(near, "{} at {:?} is no object", o.id, o.centroid);
+    }
+    assert!(
+        out.warnings
+            .iter()
+            .any(|w| w.contains("clustering found no cluster among")),
+        "{:?}",
+        out.warnings
+    );
 }
