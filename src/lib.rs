@@ -12,7 +12,10 @@ pub mod npy;
 pub mod perceive;
 pub mod plot;
 pub mod ply;
+pub mod record;
+pub mod recording;
 pub mod scan;
+pub mod simulate;
 
 /// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).
 pub fn link_plugins() {

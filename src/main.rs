@@ -88,6 +88,29 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
+    /// Simulate the synthetic benchmark: every participant doing every task, one rosbag2 MCAP file each.
+    Simulate {
+        /// Output folder: P<k>_T<n>.mcap for every pair, and the world's map (map.yaml, map.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Participants 1..=N (1-5 are the five styles; further ones are seeded draws from them).
+        #[arg(long, default_value_t = 5)]
+        participants: u32,
+        /// Tasks, comma-separated: built-in names (T1 ... T5) or task TOML files.
+        #[arg(long, value_delimiter = ',', default_value = "T1,T2,T3,T4,T5")]
+        tasks: Vec<String>,
+        /// Study seed: the same seed gives byte-identical files.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A world TOML file instead of the built-in warehouse (configs/worlds/warehouse.toml).
+        #[arg(long)]
+        world: Option<PathBuf>,
+    },
+    /// Summarise a recording (one .mcap file or a rosbag2 folder): topics, types, counts, duration, labels.
+    Inspect {
+        /// The recording.
+        file: PathBuf,
+    },
     /// Validate a pipeline config.
     Check {
         /// The config file.
@@ -167,6 +190,21 @@ fn main() -> ExitCode {
                     text
                 })
         }
+        Command::Simulate {
+            out,
+            participants,
+            tasks,
+            seed,
+            world,
+        } => guider::simulate::simulate(&guider::simulate::SimulateArgs {
+            out,
+            participants: *participants,
+            tasks: tasks.clone(),
+            seed: *seed,
+            world: world.as_deref(),
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        }),
+        Command::Inspect { file } => guider::simulate::inspect(file),
         Command::Plugins => commands::plugins(),
     };
     match result {

@@ -27,6 +27,11 @@
 //!
 //! Pairs are evaluated in parallel (rayon) and collected in order, so the result does not depend
 //! on the thread count.
+//!
+//! Hulls and rays by hand, not parry2d: the paper's rays run on the pixel grid and against the
+//! contour polyline, which a grid walk and f64 segment tests do exactly, while parry 0.31's 2-D
+//! queries are `f32` over shapes built from the same points (the hull is the integer monotone
+//! chain of `min_area_rect`, see there).
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};

@@ -8,6 +8,12 @@
 //! and for each edge the extreme vertices along the edge and along its normal are found by
 //! pointers that only move forward (Toussaint 1983), O(h) over the hull.
 //!
+//! Written by hand rather than with `parry2d::transformation::convex_hull`: parry 0.31 works on
+//! `f32` glam points, where collinear pixel rows and the orientation tests of a hull over
+//! hundreds of integer points are not exact; on integer pixel coordinates the monotone chain's
+//! cross products are exact in `i64`, so the hull (and OpenCV's `minAreaRect` result) is the same
+//! bits on every machine.
+//!
 //! Pixel points: OpenCV runs `minAreaRect` on a contour, i.e. on the centres of the boundary
 //! pixels, so a w-pixel-wide axis-aligned box measures w − 1. [`PixelPoints::Centres`] follows
 //! OpenCV (the default); [`PixelPoints::Corners`] uses the pixel squares' corners (w pixels

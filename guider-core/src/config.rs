@@ -117,6 +117,42 @@ pub struct Plan {
     pub detections: Option<usize>,
     /// Regions of interest for the area readout, in config order.
     pub regions: Vec<Region>,
+    /// The `[input]` table: how the program reading the observations finds them (topic names,
+    /// frames of a recording). The core does not interpret it.
+    pub input: Section,
+}
+
+/// A config table the core passes through unparsed (`[input]`), with the location of each of
+/// its keys so that the program that parses it can report `file:line: key ...` errors.
+#[derive(Debug, Clone, Default)]
+pub struct Section {
+    /// Its dotted name (`input`).
+    pub name: String,
+    /// The table as merged over `extends` (empty when absent).
+    pub table: toml::Table,
+    origins: Origins,
+    source: PathBuf,
+}
+
+impl Section {
+    /// A located error for a problem with `key` (relative to the section; empty = the section).
+    pub fn error(&self, key: &str, msg: impl Into<String>) -> ConfigError {
+        let key = if key.is_empty() {
+            self.name.clone()
+        } else {
+            format!("{}.{key}", self.name)
+        };
+        let cx = Ctx {
+            path: &self.source,
+            origins: &self.origins,
+        };
+        cx.err(key, msg)
+    }
+
+    /// [`Section::error`] for a parameter error from [`crate::params::parse`].
+    pub fn param_error(&self, e: ParamError) -> ConfigError {
+        self.error(&e.key, e.msg)
+    }
 }
 
 impl Plan {
@@ -452,13 +488,29 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     };
     let mut top = loaded.table;
     for k in top.keys() {
-        if !["scheduler", "map", "events", "stages", "readout"].contains(&k.as_str()) {
+        if !["scheduler", "map", "events", "stages", "readout", "input"].contains(&k.as_str()) {
             return Err(cx.err(
                 k.clone(),
-                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `stages`, `readout`",
+                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `stages`, `readout`, `input`",
             ));
         }
     }
+    let input = match top.remove("input") {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => return Err(cx.err("input", format!("expected a table, found {}", v.type_str()))),
+    };
+    let input = Section {
+        name: "input".into(),
+        table: input,
+        origins: loaded
+            .origins
+            .iter()
+            .filter(|(k, _)| *k == "input" || k.starts_with("input.") || k.starts_with("input["))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect(),
+        source: path.to_path_buf(),
+    };
     let sched: SchedulerCfg = section(&cx, &mut top, "scheduler")?;
     Range::new(0.0, false, 1.0, true)
         .check("dt", sched.dt)
@@ -924,5 +976,6 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         objects,
         detections,
         regions,
+        input,
     })
 }

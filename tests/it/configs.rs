@@ -24,9 +24,18 @@ fn every_shipped_config_loads() {
     files.sort();
     assert!(files.len() >= 4);
     for f in files {
-        // Tool files describe hardware and have their own loader; the rest are pipelines.
+        // Tool, world, task and operator files have their own loaders; the rest are pipelines.
         if f.parent().is_some_and(|p| p.ends_with("tools")) {
             guider_cues::tool::Tool::load(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if f.parent().is_some_and(|p| p.ends_with("worlds")) {
+            guider_sim::World::from_toml_str(&std::fs::read_to_string(&f).unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if f.parent().is_some_and(|p| p.ends_with("tasks")) {
+            guider_sim::Task::from_toml_str(&std::fs::read_to_string(&f).unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if f.parent().is_some_and(|p| p.ends_with("operators")) {
+            guider_sim::Population::from_toml_str(&std::fs::read_to_string(&f).unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         } else if f.file_name().is_some_and(|n| n == "scan.toml") {
             guider::scan::load_scan_config(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         } else if let Err(e) = load_plan(Some(&f)) {

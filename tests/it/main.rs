@@ -9,6 +9,7 @@ mod nav_e2e;
 mod nav_eager;
 mod nav_props;
 mod perceive;
+mod recording;
 mod registry;
 mod scheduler;
 

@@ -1,0 +1,188 @@
+//! `guider simulate` and `guider inspect`: the synthetic benchmark's trials as rosbag2 MCAP files,
+//! and a summary of any recording.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use crate::commands::{out_err, CliError};
+
+/// What `guider simulate` does: which participants, which tasks, which seed, which world.
+#[derive(Debug, Clone)]
+pub struct SimulateArgs<'a> {
+    /// Output folder (`P<k>_T<n>.mcap` for every pair).
+    pub out: &'a Path,
+    /// Participants 1..=n (1-5 are the five styles; beyond, seeded draws from them).
+    pub participants: u32,
+    /// Task names (`T1` ... `T5`, or task files).
+    pub tasks: Vec<String>,
+    /// Study seed.
+    pub seed: u64,
+    /// A world file instead of the built-in warehouse.
+    pub world: Option<&'a Path>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+}
+
+fn sim_err(e: guider_sim::SimError) -> CliError {
+    CliError::Usage(e.to_string())
+}
+
+/// A task by built-in name (`T1`) or as a TOML file.
+fn load_task(name: &str) -> Result<guider_sim::Task, CliError> {
+    if guider_sim::defaults::task_toml(name).is_some() {
+        return guider_sim::defaults::task(name).map_err(sim_err);
+    }
+    let p = Path::new(name);
+    if p.extension().is_some_and(|e| e == "toml") {
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| CliError::Usage(format!("{}: cannot read task file: {e}", p.display())))?;
+        return guider_sim::Task::from_toml_str(&text)
+            .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())));
+    }
+    Err(CliError::Usage(format!(
+        "--tasks: {name:?} is neither a built-in task (T1 ... T5) nor a .toml task file"
+    )))
+}
+
+/// Runs the trials and writes one MCAP file per (participant, task); returns the text to print.
+///
+/// Trials run in parallel (rayon), each from its own seed (study seed, participant, task) and
+/// into its own file, so the files are byte-identical for any thread count.
+pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
+    if a.participants == 0 {
+        return Err(CliError::Usage(
+            "--participants: 0; expected at least 1".into(),
+        ));
+    }
+    let world = match a.world {
+        None => guider_sim::defaults::warehouse().map_err(sim_err)?,
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                CliError::Usage(format!("{}: cannot read world file: {e}", p.display()))
+            })?;
+            guider_sim::World::from_toml_str(&text)
+                .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?
+        }
+    };
+    let tasks: Vec<guider_sim::Task> = a
+        .tasks
+        .iter()
+        .map(|t| load_task(t))
+        .collect::<Result<_, _>>()?;
+    for t in &tasks {
+        t.check_world(&world).map_err(sim_err)?;
+    }
+    let styles: Vec<guider_sim::Style> = (1..=a.participants)
+        .map(|k| guider_sim::Style::participant(k, a.seed))
+        .collect::<Result<_, _>>()
+        .map_err(sim_err)?;
+    std::fs::create_dir_all(a.out).map_err(out_err(a.out))?;
+    // The world's grid as a map_server map, for `guider nav` and for people.
+    crate::demo::write_map(a.out, "map", world.grid()).map_err(out_err(a.out))?;
+    let jobs: Vec<(u32, usize)> = (1..=a.participants)
+        .flat_map(|k| (0..tasks.len()).map(move |t| (k, t)))
+        .collect();
+    let bar = if a.progress {
+        indicatif::ProgressBar::new(jobs.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("simulate {bar:30} {pos}/{len} trials {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let results: Vec<Result<String, CliError>> = jobs
+        .par_iter()
+        .map(|&(k, t)| {
+            let task = &tasks[t];
+            let trial = guider_sim::simulate(&world, task, &styles[k as usize - 1], k, a.seed)
+                .map_err(sim_err)?;
+            let name = format!("P{k}_{}.mcap", task.name());
+            let path = a.out.join(&name);
+            crate::record::write_trial(&trial, &path)
+                .map_err(|e| CliError::Output(path.clone(), e.to_string()))?;
+            bar.inc(1);
+            Ok(name)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut names = Vec::new();
+    for r in results {
+        names.push(r?);
+    }
+    Ok(format!(
+        "{} trials ({} participants × {} tasks, seed {}) in {}\n",
+        names.len(),
+        a.participants,
+        tasks.len(),
+        a.seed,
+        a.out.display()
+    ))
+}
+
+/// `guider inspect FILE.mcap`: topics, types, counts, duration, and the labels and events.
+pub fn inspect(path: &Path) -> Result<String, CliError> {
+    let summary = guider_bag::summary(path).map_err(|e| CliError::Usage(e.to_string()))?;
+    let mut text = format!("{summary}");
+    if !text.ends_with('\n') {
+        text.push('\n');
+    }
+    let rec = crate::recording::read_recording(path, &crate::recording::InputSettings::default())
+        .map_err(|e| CliError::Usage(e.to_string()))?;
+    let secs = |t: i64| (t - rec.start_ns) as f64 * 1e-9;
+    if let Some((_, scene)) = rec
+        .labels
+        .iter()
+        .find(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("scene"))
+    {
+        text += &format!(
+            "trial: participant {} ({}), task {}, seed {}, world {}\n",
+            scene["participant"], scene["style"], scene["task"], scene["seed"], scene["world"]
+        );
+        if let Some(objs) = scene["objects"].as_array() {
+            text += "objects on the goal table:\n";
+            for o in objs {
+                text += &format!(
+                    "  {:<16} region {:<4} feasible {:<5} centroid {}\n",
+                    o["name"].as_str().unwrap_or("?"),
+                    o["region"].as_str().unwrap_or("?"),
+                    o["feasible"],
+                    o["centroid"]
+                );
+            }
+        }
+    }
+    let intents: Vec<String> = rec
+        .labels
+        .iter()
+        .filter(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("intent"))
+        .map(|(t, v)| {
+            format!(
+                "  {:>8.3} s  region {} object {}\n",
+                secs(*t),
+                v["region"].as_str().unwrap_or("-"),
+                v["object"].as_str().unwrap_or("-")
+            )
+        })
+        .collect();
+    if !intents.is_empty() {
+        text += "intended goal (ground truth):\n";
+        text += &intents.concat();
+    }
+    if !rec.events.is_empty() {
+        text += "events:\n";
+        for (t, v) in &rec.events {
+            let detail = v.get("detail").map(|d| format!(" {d}")).unwrap_or_default();
+            text += &format!(
+                "  {:>8.3} s  {}{detail}\n",
+                secs(*t),
+                v["event"].as_str().unwrap_or("?")
+            );
+        }
+    }
+    for w in &rec.warnings {
+        text += &format!("warning: {w}\n");
+    }
+    Ok(text)
+}

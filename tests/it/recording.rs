@@ -1,0 +1,318 @@
+//! Issue 4, items 6-9: a simulated trial written as MCAP and read back gives the same samples;
+//! the file parses with the Python reference reader; `guider simulate` is byte-deterministic;
+//! a recording with other topic names replays through `[input.topics]`; bad recordings give
+//! one-line errors.
+
+use std::path::Path;
+use std::process::Command;
+
+use guider::recording::{read_recording, InputSettings};
+use guider_sim::{defaults, simulate_with, SimConfig, Trial};
+
+/// A T5 trial (base redirection, then the coffee can and the fruit) of participant 2 at a
+/// quarter of the image size, so that the debug test stays fast.
+fn trial() -> Trial {
+    let world = defaults::warehouse().unwrap();
+    let task = defaults::task("T5").unwrap();
+    let style = guider_sim::Style::participant(2, 0).unwrap();
+    let cfg = SimConfig {
+        image_downscale: 4,
+        ..SimConfig::default()
+    };
+    simulate_with(&world, &task, &style, 2, 0, &cfg).unwrap()
+}
+
+fn write(trial: &Trial, dir: &Path) -> std::path::PathBuf {
+    let p = dir.join("trial.mcap");
+    guider::record::write_trial(trial, &p).unwrap();
+    p
+}
+
+#[test]
+fn a_trial_written_and_read_back_gives_the_same_samples() {
+    let d = crate::tmp();
+    let t = trial();
+    let path = write(&t, d.path());
+    let r = read_recording(&path, &InputSettings::default()).unwrap();
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+
+    // Map: the same ternary grid.
+    let map = r.map.as_ref().unwrap();
+    assert_eq!(map.geometry, t.map.geometry);
+    assert_eq!(map.occ, t.map.occ);
+
+    // Odometry: every sample, map-frame velocity from the body-frame twist.
+    assert_eq!(r.odom.len(), t.odom.len());
+    for (a, b) in r.odom.iter().zip(&t.odom) {
+        let c = b.to_core();
+        assert_eq!(a.t_ns, c.t_ns);
+        for (x, y) in [(a.x, c.x), (a.y, c.y), (a.vx, c.vx), (a.vy, c.vy)] {
+            assert!((x - y).abs() < 1e-9, "{a:?} vs {c:?}");
+        }
+    }
+
+    // TCP: recorded in base_link, moved into the map through the 20 Hz TF; the base stands still
+    // while the arm moves, so the map positions come back exactly (to rounding).
+    assert_eq!(r.tcp.len(), t.tcp.len());
+    for (a, b) in r.tcp.iter().zip(&t.tcp) {
+        assert_eq!(a.t_ns, b.t_ns);
+        for k in 0..3 {
+            assert!((a.p[k] - b.p_map[k]).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+    }
+
+    // The manipulation phase starts at scan_end; the snapshot is the stored RGB-D frame.
+    let scan_end = t.event("scan_end").unwrap().t_ns;
+    assert_eq!(r.manip_start_ns, Some(scan_end));
+    let s = r.snapshot.as_ref().unwrap();
+    assert_eq!(s.t_ns, t.snapshot.t_ns);
+    assert_eq!(s.depth, t.snapshot.depth);
+    assert_eq!(Some(&s.rgb), t.snapshot.rgb.as_ref());
+    assert_eq!(s.intrinsics, t.snapshot.intrinsics);
+    let dp = s.pose.translation.vector - t.snapshot.camera_in_map.translation.vector;
+    assert!(dp.norm() < 1e-9, "camera pose off by {dp:?}");
+    assert!(s.pose.rotation.angle_to(&t.snapshot.camera_in_map.rotation) < 1e-9);
+
+    // Events and ground truth.
+    let names: Vec<&str> = r
+        .events
+        .iter()
+        .map(|(_, v)| v["event"].as_str().unwrap())
+        .collect();
+    let want: Vec<&str> = t.events.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(names, want);
+    for ((tr, _), e) in r.events.iter().zip(&t.events) {
+        assert_eq!(*tr, e.t_ns);
+    }
+    let intents: Vec<(i64, String, Option<String>)> = r
+        .labels
+        .iter()
+        .filter(|(_, v)| v["kind"] == "intent")
+        .map(|(t, v)| {
+            (
+                *t,
+                v["region"].as_str().unwrap().to_string(),
+                v["object"].as_str().map(str::to_string),
+            )
+        })
+        .collect();
+    let want: Vec<(i64, String, Option<String>)> = t
+        .truth
+        .iter()
+        .map(|c| (c.t_ns, c.region.clone(), c.object.clone()))
+        .collect();
+    assert_eq!(intents, want);
+    assert_eq!(r.cues.len(), t.events_named("cue").count());
+}
+
+#[test]
+fn the_python_reference_reader_parses_a_simulated_trial() {
+    let d = crate::tmp();
+    let path = write(&trial(), d.path());
+    let ok = Command::new("python3")
+        .args(["-c", "import mcap, mcap_ros2"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert_eq!(
+            std::env::var("GUIDER_SKIP_PYTHON").as_deref(),
+            Ok("1"),
+            "python3 cannot import mcap, mcap_ros2: run `pip install mcap mcap-ros2-support` (or set GUIDER_SKIP_PYTHON=1)"
+        );
+        return;
+    }
+    let out = Command::new("python3")
+        .arg(crate::root().join("bag/tests/python/read_bag.py"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["profile"], "ros2");
+    let bag = guider_bag::BagReader::open(&path).unwrap();
+    let topics = v["topics"].as_object().unwrap();
+    assert_eq!(topics.len(), bag.topics().len());
+    for t in bag.topics() {
+        let py = &topics[&t.topic];
+        assert_eq!(py["type"], t.type_name.as_str(), "{}", t.topic);
+        assert_eq!(py["count"].as_u64(), Some(t.count), "{}", t.topic);
+    }
+    // A decoded value: the first odometry's x as Python sees it.
+    let first: Vec<(u64, guider_bag::msgs::nav_msgs::Odometry)> = bag.read_topic("/odom").unwrap();
+    assert_eq!(
+        topics["/odom"]["probe"]["pose_x"].as_f64(),
+        Some(first[0].1.pose.pose.position.x)
+    );
+}
+
+#[test]
+fn simulate_is_byte_deterministic_and_inspect_summarises() {
+    let bin = env!("CARGO_BIN_EXE_guider");
+    let d = crate::tmp();
+    let run = |dir: &Path, threads: &str| {
+        let out = Command::new(bin)
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["simulate", "--participants", "1", "--tasks", "T1", "--out"])
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read(dir.join("P1_T1.mcap")).unwrap()
+    };
+    let a = run(&d.path().join("a"), "1");
+    let b = run(&d.path().join("b"), "2");
+    assert!(a == b, "the same seed gave different bytes");
+    assert!(d.path().join("a/map.yaml").is_file());
+    let out = Command::new(bin)
+        .arg("inspect")
+        .arg(d.path().join("a/P1_T1.mcap"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    for want in [
+        "/odom",
+        "nav_msgs/msg/Odometry",
+        "scan_end",
+        "yellow_cube",
+        "T1",
+    ] {
+        assert!(text.contains(want), "inspect output lacks {want}:\n{text}");
+    }
+    // A broken recording: one line, exit 2.
+    let bad = d.path().join("bad.mcap");
+    std::fs::write(&bad, &a[..a.len() / 2]).unwrap();
+    let out = Command::new(bin).arg("inspect").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("bad.mcap"), "{err}");
+}
+
+#[test]
+fn other_topic_names_replay_through_the_topic_map() {
+    // Rewrite a trial under other names, as a user's robot would record it, with the odometry
+    // in an `odom` frame (map → odom static) and the TCP as a TF frame instead of a topic.
+    use guider_bag::msgs::nav_msgs::Odometry;
+    use guider_bag::msgs::tf2_msgs::TFMessage;
+    let d = crate::tmp();
+    let t = trial();
+    let src = write(&t, d.path());
+    let bag = guider_bag::BagReader::open(&src).unwrap();
+    let renamed = d.path().join("robot.mcap");
+    let mut w = guider_bag::BagWriter::create(&renamed).unwrap();
+    let mut all: Vec<_> = bag.all_messages().collect::<Result<Vec<_>, _>>().unwrap();
+    all.sort_by_key(|m| m.log_time_ns);
+    for m in &all {
+        match m.topic.as_str() {
+            "/odom" => {
+                let o: Odometry = m.decode_as().unwrap();
+                w.write("/robot/odom", m.log_time_ns, &o).unwrap();
+            }
+            "/tf" => {
+                let tf: TFMessage = m.decode_as().unwrap();
+                w.write("/robot/tf", m.log_time_ns, &tf).unwrap();
+            }
+            "/tcp_pose" => {
+                let p: guider_bag::msgs::geometry_msgs::PoseStamped = m.decode_as().unwrap();
+                w.write("/robot/tcp", m.log_time_ns, &p).unwrap();
+            }
+            "/guider/labels" | "/guider/cues" => {}
+            "/map" => {
+                let g: guider_bag::msgs::nav_msgs::OccupancyGrid = m.decode_as().unwrap();
+                w.write("/map", m.log_time_ns, &g).unwrap();
+            }
+            "/guider/events" => {
+                let e: guider_bag::msgs::std_msgs::String = m.decode_as().unwrap();
+                w.write("/guider/events", m.log_time_ns, &e).unwrap();
+            }
+            "/scan/points" => {
+                let c: guider_bag::msgs::sensor_msgs::PointCloud2 = m.decode_as().unwrap();
+                w.write("/scan/points", m.log_time_ns, &c).unwrap();
+            }
+            topic => {
+                let i: Result<guider_bag::msgs::sensor_msgs::Image, _> = m.decode_as();
+                let new = topic.replace("/camera/", "/cam/");
+                match i {
+                    Ok(i) => w.write(&new, m.log_time_ns, &i).unwrap(),
+                    Err(_) => {
+                        let c: guider_bag::msgs::sensor_msgs::CameraInfo = m.decode_as().unwrap();
+                        w.write(&new, m.log_time_ns, &c).unwrap()
+                    }
+                }
+            }
+        }
+    }
+    w.finish().unwrap();
+    let cfg_text = r#"
+extends = "CONFIG"
+[input]
+manip_start = "scan_end"
+[input.topics]
+odom = "/robot/odom"
+tf = "/robot/tf"
+tcp = "/robot/tcp"
+color = "/cam/color/image_raw"
+color_info = "/cam/color/camera_info"
+depth = "/cam/aligned_depth_to_color/image_raw"
+depth_info = "/cam/aligned_depth_to_color/camera_info"
+"#
+    .replace(
+        "CONFIG",
+        &crate::root()
+            .join("configs/guider.toml")
+            .display()
+            .to_string(),
+    );
+    let cfg = d.path().join("robot.toml");
+    std::fs::write(&cfg, cfg_text).unwrap();
+    let plan = guider::commands::load_plan(Some(&cfg)).unwrap();
+    let s = InputSettings::from_plan(&plan).unwrap();
+    let r = read_recording(&renamed, &s).unwrap();
+    assert_eq!(r.odom.len(), t.odom.len());
+    assert_eq!(r.tcp.len(), t.tcp.len());
+    assert!(r.labels.is_empty(), "a bag without labels");
+    let snap = r.snapshot.expect("snapshot through the renamed topics");
+    assert_eq!(snap.depth, t.snapshot.depth);
+
+    // The same bag with the default names: the missing topics are named.
+    let err = read_recording(&renamed, &InputSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("robot.mcap"), "{err}");
+    assert!(
+        err.contains("/map") || (err.contains("/odom") && err.contains("missing")),
+        "{err}"
+    );
+
+    // A bad [input] key is a config error with file and line.
+    std::fs::write(
+        &cfg,
+        format!(
+            "extends = {:?}\n[input]\nmanip_start = \"later\"\n",
+            crate::root()
+                .join("configs/guider.toml")
+                .display()
+                .to_string()
+        ),
+    )
+    .unwrap();
+    let plan = guider::commands::load_plan(Some(&cfg)).unwrap();
+    let e = InputSettings::from_plan(&plan).unwrap_err().to_string();
+    assert!(
+        e.contains("robot.toml:3") && e.contains("manip_start"),
+        "{e}"
+    );
+    std::fs::write(&cfg, "[input.topics]\nodometry = \"/x\"\n").unwrap();
+    let plan = guider::commands::load_plan(Some(&cfg)).unwrap();
+    let e = InputSettings::from_plan(&plan).unwrap_err().to_string();
+    assert!(e.contains("odometry"), "{e}");
+}
