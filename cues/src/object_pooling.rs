@@ -549,28 +549,38 @@ pub fn support_map(
     plane: &guider_core::perception::PlaneInfo,
     height: f64,
 ) -> Support {
-    let (w, h) = (snap.depth.width, snap.depth.height);
-    let n = (w as usize) * (h as usize);
-    let mut s = Support {
-        measured: vec![false; n],
-        above: vec![false; n],
-    };
-    for v in 0..h {
-        for u in 0..w {
-            if let Some(z) = snap.depth.metres(u, v) {
-                let i = (v as usize) * (w as usize) + u as usize;
-                let p = guider_core::vision::transform(
-                    &snap.pose,
-                    snap.intrinsics.reproject(u as f64, v as f64, z),
-                );
-                let d = plane.normal[0] * p[0]
-                    + plane.normal[1] * p[1]
-                    + plane.normal[2] * p[2]
-                    + plane.offset;
-                s.measured[i] = true;
-                s.above[i] = d > height;
+    use rayon::prelude::*;
+    let w = snap.depth.width as usize;
+    // Rows in parallel; each pixel depends on itself only, so the result is thread-independent.
+    let rows: Vec<(Vec<bool>, Vec<bool>)> = (0..snap.depth.height)
+        .into_par_iter()
+        .map(|v| {
+            let mut measured = vec![false; w];
+            let mut above = vec![false; w];
+            for u in 0..snap.depth.width {
+                if let Some(z) = snap.depth.metres(u, v) {
+                    let p = guider_core::vision::transform(
+                        &snap.pose,
+                        snap.intrinsics.reproject(u as f64, v as f64, z),
+                    );
+                    let d = plane.normal[0] * p[0]
+                        + plane.normal[1] * p[1]
+                        + plane.normal[2] * p[2]
+                        + plane.offset;
+                    measured[u as usize] = true;
+                    above[u as usize] = d > height;
+                }
             }
-        }
+            (measured, above)
+        })
+        .collect();
+    let mut s = Support {
+        measured: Vec::with_capacity(w * rows.len()),
+        above: Vec::with_capacity(w * rows.len()),
+    };
+    for (m, a) in rows {
+        s.measured.extend(m);
+        s.above.extend(a);
     }
     s
 }

@@ -23,6 +23,7 @@
 
 use guider_core::vision::{DepthImage, FloatMap, Mask, RgbImage};
 use guider_core::{ParamError, ParamSpec, Range};
+use rayon::prelude::*;
 use serde::Deserialize;
 
 /// Parameters of `manip.saliency`.
@@ -256,17 +257,23 @@ fn frequency_tuned(rgb: &RgbImage) -> Vec<f64> {
     let mut ch = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut mean = [0.0f64; 3];
     let lut: Vec<f64> = (0..=255u8).map(srgb_linear).collect();
-    for (i, &c) in rgb.data.iter().enumerate() {
-        let lab = linear_to_lab(lut[c[0] as usize], lut[c[1] as usize], lut[c[2] as usize]);
+    // The conversion per pixel in parallel; the means summed in pixel order, so the bits do not
+    // depend on the thread count.
+    let lab: Vec<[f64; 3]> = rgb
+        .data
+        .par_iter()
+        .map(|&c| linear_to_lab(lut[c[0] as usize], lut[c[1] as usize], lut[c[2] as usize]))
+        .collect();
+    for (i, l) in lab.iter().enumerate() {
         for k in 0..3 {
-            ch[k][i] = lab[k];
-            mean[k] += lab[k];
+            ch[k][i] = l[k];
+            mean[k] += l[k];
         }
     }
     for m in mean.iter_mut() {
         *m /= n.max(1) as f64;
     }
-    let blurred: Vec<Vec<f64>> = ch.iter().map(|c| binomial_blur(c, w, h)).collect();
+    let blurred: Vec<Vec<f64>> = ch.par_iter().map(|c| binomial_blur(c, w, h)).collect();
     (0..n)
         .map(|i| {
             let d: f64 = (0..3).map(|k| (mean[k] - blurred[k][i]).powi(2)).sum();
