@@ -199,8 +199,8 @@ fn simulate_is_byte_deterministic_and_inspect_summarises() {
 
 #[test]
 fn other_topic_names_replay_through_the_topic_map() {
-    // Rewrite a trial under other names, as a user's robot would record it, with the odometry
-    // in an `odom` frame (map → odom static) and the TCP as a TF frame instead of a topic.
+    // Rewrite a trial under other names, as a user's robot would record it: the TCP as a TF frame
+    // instead of a topic, depth as 32FC1 metres, colour as a PNG CompressedImage, no labels.
     use guider_bag::msgs::nav_msgs::Odometry;
     use guider_bag::msgs::tf2_msgs::TFMessage;
     let d = crate::tmp();
@@ -209,12 +209,41 @@ fn other_topic_names_replay_through_the_topic_map() {
     let bag = guider_bag::BagReader::open(&src).unwrap();
     let renamed = d.path().join("robot.mcap");
     let mut w = guider_bag::BagWriter::create(&renamed).unwrap();
+    let mut st: TFMessage = TFMessage {
+        transforms: Vec::new(),
+    };
+    st.transforms
+        .push(guider_bag::msgs::geometry_msgs::TransformStamped {
+            header: guider_bag::msgs::std_msgs::Header {
+                stamp: Default::default(),
+                frame_id: "map".into(),
+            },
+            child_frame_id: "odom".into(),
+            transform: guider_bag::msgs::geometry_msgs::Transform {
+                translation: guider_bag::msgs::geometry_msgs::Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 0.0,
+                },
+                rotation: guider_bag::msgs::geometry_msgs::Quaternion {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.0,
+                    w: 1.0,
+                },
+            },
+        });
+    w.write("/tf_static", 0, &st).unwrap();
     let mut all: Vec<_> = bag.all_messages().collect::<Result<Vec<_>, _>>().unwrap();
     all.sort_by_key(|m| m.log_time_ns);
     for m in &all {
         match m.topic.as_str() {
             "/odom" => {
-                let o: Odometry = m.decode_as().unwrap();
+                // In an `odom` frame offset by (1, 2) from the map (a static map → odom).
+                let mut o: Odometry = m.decode_as().unwrap();
+                o.header.frame_id = "odom".into();
+                o.pose.pose.position.x -= 1.0;
+                o.pose.pose.position.y -= 2.0;
                 w.write("/robot/odom", m.log_time_ns, &o).unwrap();
             }
             "/tf" => {
@@ -222,8 +251,23 @@ fn other_topic_names_replay_through_the_topic_map() {
                 w.write("/robot/tf", m.log_time_ns, &tf).unwrap();
             }
             "/tcp_pose" => {
+                // The TCP as a TF frame `tool0` under base_link.
                 let p: guider_bag::msgs::geometry_msgs::PoseStamped = m.decode_as().unwrap();
-                w.write("/robot/tcp", m.log_time_ns, &p).unwrap();
+                let tf = TFMessage {
+                    transforms: vec![guider_bag::msgs::geometry_msgs::TransformStamped {
+                        header: p.header.clone(),
+                        child_frame_id: "tool0".into(),
+                        transform: guider_bag::msgs::geometry_msgs::Transform {
+                            translation: guider_bag::msgs::geometry_msgs::Vector3 {
+                                x: p.pose.position.x,
+                                y: p.pose.position.y,
+                                z: p.pose.position.z,
+                            },
+                            rotation: p.pose.orientation,
+                        },
+                    }],
+                };
+                w.write("/robot/tf", m.log_time_ns, &tf).unwrap();
             }
             "/guider/labels" | "/guider/cues" => {}
             "/map" => {
@@ -242,7 +286,42 @@ fn other_topic_names_replay_through_the_topic_map() {
                 let i: Result<guider_bag::msgs::sensor_msgs::Image, _> = m.decode_as();
                 let new = topic.replace("/camera/", "/cam/");
                 match i {
-                    Ok(i) => w.write(&new, m.log_time_ns, &i).unwrap(),
+                    // Depth as 32FC1 metres, colour as a PNG CompressedImage.
+                    Ok(mut i) if i.encoding == "16UC1" => {
+                        let mm: Vec<u16> = i
+                            .data
+                            .chunks(2)
+                            .map(|c| u16::from_le_bytes([c[0], c[1]]))
+                            .collect();
+                        i.data = mm
+                            .iter()
+                            .flat_map(|&d| {
+                                let m = if d == 0 { f32::NAN } else { d as f32 / 1000.0 };
+                                m.to_le_bytes()
+                            })
+                            .collect();
+                        i.encoding = "32FC1".into();
+                        i.step = i.width * 4;
+                        w.write(&new, m.log_time_ns, &i).unwrap()
+                    }
+                    Ok(i) => {
+                        let img =
+                            image::RgbImage::from_raw(i.width, i.height, i.data.clone()).unwrap();
+                        let mut png = Vec::new();
+                        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                            .unwrap();
+                        let c = guider_bag::msgs::sensor_msgs::CompressedImage {
+                            header: i.header.clone(),
+                            format: "png".into(),
+                            data: png,
+                        };
+                        w.write(
+                            &new.replace("image_raw", "image_raw/compressed"),
+                            m.log_time_ns,
+                            &c,
+                        )
+                        .unwrap()
+                    }
                     Err(_) => {
                         let c: guider_bag::msgs::sensor_msgs::CameraInfo = m.decode_as().unwrap();
                         w.write(&new, m.log_time_ns, &c).unwrap()
@@ -256,11 +335,11 @@ fn other_topic_names_replay_through_the_topic_map() {
 extends = "CONFIG"
 [input]
 manip_start = "scan_end"
+tcp_frame = "tool0"
 [input.topics]
 odom = "/robot/odom"
 tf = "/robot/tf"
-tcp = "/robot/tcp"
-color = "/cam/color/image_raw"
+color = "/cam/color/image_raw/compressed"
 color_info = "/cam/color/camera_info"
 depth = "/cam/aligned_depth_to_color/image_raw"
 depth_info = "/cam/aligned_depth_to_color/camera_info"
@@ -277,11 +356,30 @@ depth_info = "/cam/aligned_depth_to_color/camera_info"
     let plan = guider::commands::load_plan(Some(&cfg)).unwrap();
     let s = InputSettings::from_plan(&plan).unwrap();
     let r = read_recording(&renamed, &s).unwrap();
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    // The odometry back in the map frame through map → odom.
     assert_eq!(r.odom.len(), t.odom.len());
+    for (a, b) in r.odom.iter().zip(&t.odom) {
+        let c = b.to_core();
+        assert!(
+            (a.x - c.x).abs() < 1e-9 && (a.y - c.y).abs() < 1e-9,
+            "{a:?} vs {c:?}"
+        );
+        assert!((a.vx - c.vx).abs() < 1e-9 && (a.vy - c.vy).abs() < 1e-9);
+    }
+    // The TCP from TF (base_link → tool0, moved into the map at each stamp).
     assert_eq!(r.tcp.len(), t.tcp.len());
+    for (a, b) in r.tcp.iter().zip(&t.tcp) {
+        assert!(
+            (0..3).all(|k| (a.p[k] - b.p_map[k]).abs() < 1e-6),
+            "{a:?} vs {b:?}"
+        );
+    }
     assert!(r.labels.is_empty(), "a bag without labels");
     let snap = r.snapshot.expect("snapshot through the renamed topics");
+    // 32FC1 metres back to millimetres, the PNG back to the same pixels.
     assert_eq!(snap.depth, t.snapshot.depth);
+    assert_eq!(Some(&snap.rgb), t.snapshot.rgb.as_ref());
 
     // The same bag with the default names: the missing topics are named.
     let err = read_recording(&renamed, &InputSettings::default())
