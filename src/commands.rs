@@ -273,6 +273,8 @@ pub fn eef(
     let obj_stage = plan
         .objects
         .ok_or_else(|| CliError::Usage(format!("{}: key `readout.objects`: missing; `guider eef` needs the stage whose object belief is the object intent", plan.source.display())))?;
+    // The objects come from --objects: perception's object lists are not wired in.
+    plan.detach_many_ports(guider_core::PortKind::Detections);
     plan.retain_upstream_of(&[obj_stage]);
     let obj_stage = plan.objects.expect("kept");
     let objs = io::load_objects(objects)?;

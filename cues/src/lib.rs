@@ -5,6 +5,7 @@
 //! `inventory::submit!` at the bottom of its file.
 
 pub mod adv_feasibility;
+pub mod area_prior;
 pub mod bbox_feasibility;
 pub mod candidates;
 pub mod cluster_dbscan;

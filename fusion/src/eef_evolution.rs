@@ -474,12 +474,18 @@ pub fn check_objects(objects: &[ObjectSpec]) -> Result<(), String> {
 }
 
 /// The `manip.eef_evolution` belief layer: [`EefEvolution`] behind the [`BeliefLayer`] trait.
+///
+/// The objects come from setup (`guider eef --objects`) or, in the dual-phase pipeline, from an
+/// object list wired into the `detections` port: when the layer fires after a new snapshot, it
+/// starts again from that snapshot's objects (c_i their centroids, p_i(0) = g_i).
 #[derive(Debug, Clone)]
 pub struct EefEvolutionLayer {
     config: EefEvolutionConfig,
     model: Option<EefEvolution>,
     belief: ObjectBelief,
     last_t_ns: Option<i64>,
+    /// Time of the snapshot whose objects the model holds.
+    snapshot_ns: Option<i64>,
 }
 
 impl EefEvolutionLayer {
@@ -490,13 +496,11 @@ impl EefEvolutionLayer {
             model: None,
             belief: ObjectBelief::default(),
             last_t_ns: None,
+            snapshot_ns: None,
         }
     }
-}
 
-impl BeliefLayer for EefEvolutionLayer {
-    fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
-        let objects = ctx.require_objects()?;
+    fn start(&mut self, objects: &[ObjectSpec]) -> Result<(), StageError> {
         check_objects(objects).map_err(StageError::msg)?;
         let model = EefEvolution::new(self.config.clone(), objects);
         self.belief = ObjectBelief {
@@ -507,12 +511,41 @@ impl BeliefLayer for EefEvolutionLayer {
         self.last_t_ns = None;
         Ok(())
     }
+}
+
+impl BeliefLayer for EefEvolutionLayer {
+    fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
+        self.snapshot_ns = None;
+        self.model = None;
+        self.belief = ObjectBelief::default();
+        match ctx.objects {
+            Some(objects) => self.start(objects),
+            // Objects will come from perception (the `detections` port).
+            None => Ok(()),
+        }
+    }
 
     fn advance(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
-        let model = self
-            .model
-            .as_mut()
-            .ok_or_else(|| StageError::msg("advanced before setup"))?;
+        // A new snapshot's objects replace the current ones.
+        let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
+        if snap.is_some() && snap != self.snapshot_ns {
+            if let Some(d) = ctx.inputs.detections("detections")?.first() {
+                let objects: Vec<ObjectSpec> = d
+                    .objects
+                    .iter()
+                    .map(|o| ObjectSpec {
+                        id: o.id.clone(),
+                        centroid: o.centroid,
+                        p0: o.g,
+                    })
+                    .collect();
+                self.start(&objects)?;
+                self.snapshot_ns = snap;
+            }
+        }
+        let Some(model) = self.model.as_mut() else {
+            return Ok(()); // no object yet: nothing to evolve
+        };
         let kin = ctx.inputs.kinematics("kinematics")?;
         let dt_ns = match self.last_t_ns {
             Some(t) if ctx.t_ns > t => ctx.t_ns - t,
@@ -705,12 +738,20 @@ guider_core::inventory::submit! {
         paper: "Sec. Manipulation Phase: Final Refinement via End-effector Motion, \
                 Eqs. cyl_dist to update_rule (G_i, D_i, forward-Euler step, β clip, top-K)",
         params: PARAMS,
-        inputs: &[PortSpec {
-            name: "kinematics",
-            kind: PortKind::Kinematics,
-            many: false,
-            doc: "TCP position, velocity and acceleration (e.g. manip.tcp_kinematics)",
-        }],
+        inputs: &[
+            PortSpec {
+                name: "kinematics",
+                kind: PortKind::Kinematics,
+                many: false,
+                doc: "TCP position, velocity and acceleration (e.g. manip.tcp_kinematics)",
+            },
+            PortSpec {
+                name: "detections",
+                kind: PortKind::Detections,
+                many: true,
+                doc: "zero or one object list from perception; a new snapshot's objects replace the current ones",
+            },
+        ],
         output: PortKind::Objects,
         build,
         module: module_path!(),
@@ -1190,7 +1231,7 @@ dt = 0.004
 kind = "test.eef_evolution_kinematics_stub"
 [stages.eef]
 kind = "manip.eef_evolution"
-inputs = { kinematics = "kin" }
+inputs = { kinematics = "kin", detections = [] }
 beta_other = 0.004
 "#;
 
@@ -1205,7 +1246,12 @@ beta_other = 0.004
             obj("b", [0.3, 0.2, 0.0], 0.5),
             obj("c", [-0.4, 0.0, 0.1], 0.02),
         ];
-        assert!(pipe.setup(None, None).unwrap_err().msg.contains("objects"));
+        // Without objects the layer waits for perception's (the `detections` port): empty belief.
+        pipe.setup(None, None).unwrap();
+        match pipe.handle(eef).output() {
+            Output::Objects(b) => assert!(b.ids.is_empty() && b.p.is_empty()),
+            _ => panic!("object belief expected"),
+        }
         pipe.setup(None, Some(&objs)).unwrap();
         // TCP samples every tick for 30 ticks, odometry runs on 10 ticks longer (TCP missing).
         let tcp: Vec<TcpSample> = (0..30)
@@ -1256,7 +1302,7 @@ beta_other = 0.004
             .get("manip.eef_evolution")
             .unwrap();
         assert_eq!(spec.output, PortKind::Objects);
-        assert_eq!(spec.inputs.len(), 1);
+        assert_eq!(spec.inputs.len(), 2);
         assert_eq!(
             (
                 spec.inputs[0].name,
@@ -1264,6 +1310,14 @@ beta_other = 0.004
                 spec.inputs[0].many
             ),
             ("kinematics", PortKind::Kinematics, false)
+        );
+        assert_eq!(
+            (
+                spec.inputs[1].name,
+                spec.inputs[1].kind,
+                spec.inputs[1].many
+            ),
+            ("detections", PortKind::Detections, true)
         );
     }
 

@@ -156,6 +156,23 @@ impl Section {
 }
 
 impl Plan {
+    /// Empties every many-port of the given kind, so that what it would bring comes from
+    /// elsewhere: `guider eef` takes its objects from `--objects`, not from perception, and
+    /// detaches the object-list ports before keeping the object readout's upstream.
+    pub fn detach_many_ports(&mut self, kind: crate::PortKind) {
+        for s in &mut self.stages {
+            for (port, from) in &mut s.inputs {
+                if s.spec
+                    .inputs
+                    .iter()
+                    .any(|p| p.name == *port && p.many && p.kind == kind)
+                {
+                    from.clear();
+                }
+            }
+        }
+    }
+
     /// The index of a stage by name.
     pub fn stage_index(&self, name: &str) -> Option<usize> {
         self.stages.iter().position(|s| s.name == name)

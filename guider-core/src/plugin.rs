@@ -150,6 +150,19 @@ impl<'a> Inputs<'a> {
             })
             .collect()
     }
+    /// Every object list wired into a many-port, in wiring order (an empty list is allowed).
+    pub fn detections(
+        &self,
+        name: &str,
+    ) -> Result<Vec<&crate::perception::Detections>, StageError> {
+        self.port(name)?
+            .iter()
+            .map(|h| match h.output() {
+                Output::Detections(d) => Ok(d),
+                o => Err(Self::wrong(name, PortKind::Detections, o.kind())),
+            })
+            .collect()
+    }
     /// A saliency input.
     pub fn saliency(&self, name: &str) -> Result<&crate::perception::SaliencyMap, StageError> {
         match self.one(name)? {

@@ -69,6 +69,7 @@ fn built_in_default_is_configs_guider_toml() {
             "pool",
             "synergy",
             "map",
+            "area_prior",
             "tcp_kinematics",
             "eef"
         ]
@@ -163,7 +164,7 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 17);
+    assert_eq!(plan.stages.len(), 18);
 }
 
 #[test]
