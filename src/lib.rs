@@ -8,14 +8,17 @@ pub mod commands;
 pub mod demo;
 pub mod io;
 pub mod io_vision;
+pub mod metrics;
 pub mod npy;
 pub mod perceive;
 pub mod plot;
 pub mod ply;
 pub mod record;
 pub mod recording;
+pub mod replay;
 pub mod scan;
 pub mod simulate;
+pub mod stats;
 
 /// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).
 pub fn link_plugins() {

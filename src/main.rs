@@ -106,6 +106,17 @@ enum Command {
         #[arg(long)]
         world: Option<PathBuf>,
     },
+    /// Replay one recording (simulated or real) through the dual-phase pipeline: timeline, metrics, plots.
+    Replay {
+        /// The recording: one .mcap file or a rosbag2 folder.
+        trial: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml); its [input] table names the topics.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder: timeline.csv, metrics.json, belief_{start,handover,end}.png, probabilities.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Summarise a recording (one .mcap file or a rosbag2 folder): topics, types, counts, duration, labels.
     Inspect {
         /// The recording.
@@ -205,6 +216,9 @@ fn main() -> ExitCode {
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }),
         Command::Inspect { file } => guider::simulate::inspect(file),
+        Command::Replay { trial, config, out } => {
+            guider::replay::replay_command(trial, config.as_deref(), out)
+        }
         Command::Plugins => commands::plugins(),
     };
     match result {

@@ -123,6 +123,8 @@ impl Cue for AreaPriorStage {
             Some(d) => scale_priors(d, peak, &self.cfg),
             None => Detections::default(),
         };
+        // Perception's own warnings stay with perception's stage; this one says only its own.
+        out.warnings.clear();
         match peak {
             Some(p) => out.warnings.push(format!(
                 "area at the snapshot: peak ({:.2}, {:.2}) m, radius {} m",

@@ -414,3 +414,68 @@ depth_info = "/cam/aligned_depth_to_color/camera_info"
     let e = InputSettings::from_plan(&plan).unwrap_err().to_string();
     assert!(e.contains("odometry"), "{e}");
 }
+
+#[test]
+fn replay_writes_the_timeline_and_scores_both_phases_the_same_way_twice() {
+    // A full-resolution T1 trial (participant 5, the fastest), replayed twice.
+    let d = crate::tmp();
+    let world = defaults::warehouse().unwrap();
+    let task = defaults::task("T1").unwrap();
+    let style = guider_sim::Style::participant(5, 0).unwrap();
+    let t = guider_sim::simulate(&world, &task, &style, 5, 0).unwrap();
+    let path = write(&t, d.path());
+    let bin = env!("CARGO_BIN_EXE_guider");
+    let run = |out: &Path| {
+        let o = Command::new(bin)
+            .arg("replay")
+            .arg(&path)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            std::fs::read(out.join("timeline.csv")).unwrap(),
+            std::fs::read_to_string(out.join("metrics.json")).unwrap(),
+        )
+    };
+    let (a, ma) = run(&d.path().join("a"));
+    let (b, mb) = run(&d.path().join("b"));
+    assert!(a == b && ma == mb, "replay is not deterministic");
+    let text = String::from_utf8(a).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header
+            .starts_with("t,nav_x,nav_y,nav_value,nav_region,truth_region,object,truth_object,p_"),
+        "{header}"
+    );
+    assert!(
+        header.contains("p_yellow_cube"),
+        "the target was not perceived and named: {header}"
+    );
+    // One row per 4 ms tick from the first sample (t = 0) up to and including the first tick at
+    // or after the last one.
+    let rows = text.lines().count() - 1;
+    let last = t.odom.last().unwrap().t_ns.max(t.tcp.last().unwrap().t_ns);
+    let expect = ((last + 3_999_999) / 4_000_000 + 1) as usize;
+    assert_eq!(rows, expect);
+    let m: serde_json::Value = serde_json::from_str(&ma).unwrap();
+    // T1 is a direct grasp: at contact the Synergy Map names R3, at the grasp command the EEF
+    // layer names the yellow cube.
+    for phase in ["navigation", "manipulation"] {
+        let p = &m["guider"][phase];
+        assert_eq!(p["correct_at_end"], true, "{phase}: {p}");
+        assert!(p["rtcp_s"].as_f64().unwrap() > 0.0, "{phase}: {p}");
+        let s = p["stability_pct"].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&s), "{phase}: {p}");
+    }
+    assert_eq!(m["area_at_snapshot"]["region"], "R3");
+    for f in [
+        "belief_start.png",
+        "belief_handover.png",
+        "belief_end.png",
+        "probabilities.png",
+    ] {
+        assert!(d.path().join("a").join(f).is_file(), "{f}");
+    }
+}

@@ -1,0 +1,514 @@
+//! `guider replay TRIAL.mcap [--config C] --out DIR`: one recording, simulated or real, through
+//! the dual-phase pipeline (issue 5, items 1 and 2).
+//!
+//! The navigation layers run for the whole recording on the odometry; the stored RGB-D snapshot
+//! fires perception (its objects placed in the map frame through TF at the snapshot); from the
+//! manipulation start the end-effector layer runs on the TCP stream, also in the map frame. Both
+//! layers keep updating to the end. The intent timeline is read at every tick: the Synergy Map's
+//! peak and the region holding it, every object's probability and the predicted object, beside
+//! the ground truth of that moment when the recording carries labels.
+//!
+//! Perceived objects are anonymous; for scoring each takes the name of the nearest true object
+//! (its visible-surface centroid from the labels) within [`MATCH_RADIUS`], one to one, nearest
+//! pairs first. A true object left unmatched is one that perception missed.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use guider_core::grid::MapContext;
+use guider_core::region::{Region, Shape};
+use guider_core::{Output, Pipeline, PortKind, Streams};
+
+use crate::commands::{load_plan, out_err, CliError};
+use crate::recording::{read_recording, InputSettings, Recording};
+
+/// Largest distance between a perceived and a true object's centroid for a match (m).
+pub const MATCH_RADIUS: f64 = 0.05;
+
+/// One row of the intent timeline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimelineRow {
+    /// Tick time (ns).
+    pub t_ns: i64,
+    /// The area belief's peak (map frame, m) and value.
+    pub nav: Option<([f64; 2], f32)>,
+    /// The region holding the peak.
+    pub nav_region: Option<String>,
+    /// The intended region (ground truth).
+    pub truth_region: Option<String>,
+    /// The predicted object (arg-max of the object belief), by its scoring name.
+    pub object: Option<String>,
+    /// The intended object (ground truth).
+    pub truth_object: Option<String>,
+    /// Every object's probability, in [`Replay::objects`] order (empty before the snapshot).
+    pub p: Vec<f64>,
+}
+
+/// What one replay produced.
+#[derive(Debug, Clone)]
+pub struct Replay {
+    /// The recording as read.
+    pub recording: Recording,
+    /// Scoring names of the perceived objects (matched true name, or the perception id).
+    pub objects: Vec<String>,
+    /// Perception id → scoring name.
+    pub names: BTreeMap<String, String>,
+    /// True objects perception missed.
+    pub missed: Vec<String>,
+    /// The timeline, one row per tick.
+    pub timeline: Vec<TimelineRow>,
+    /// The regions used for the area readout.
+    pub regions: Vec<Region>,
+    /// Warnings worth a line on stderr.
+    pub warnings: Vec<String>,
+    /// Dense area belief at the start, at the manipulation hand-over and at the end.
+    pub beliefs: Vec<(String, Vec<f32>)>,
+}
+
+/// The regions and true objects the labels' scene message describes.
+fn scene_of(rec: &Recording) -> (Vec<Region>, Vec<(String, [f64; 3])>) {
+    let Some((_, scene)) = rec
+        .labels
+        .iter()
+        .find(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("scene"))
+    else {
+        return (Vec::new(), Vec::new());
+    };
+    let regions = scene["regions"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|r| {
+                    let b: Vec<f64> = r["box"]
+                        .as_array()?
+                        .iter()
+                        .filter_map(|v| v.as_f64())
+                        .collect();
+                    (b.len() == 4).then(|| Region {
+                        name: r["name"].as_str().unwrap_or("?").to_string(),
+                        shape: Shape::Box([b[0], b[1], b[2], b[3]]),
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let objects = scene["objects"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|o| {
+                    let c: Vec<f64> = o["centroid"]
+                        .as_array()?
+                        .iter()
+                        .filter_map(|v| v.as_f64())
+                        .collect();
+                    (c.len() == 3).then(|| {
+                        (
+                            o["name"].as_str().unwrap_or("?").to_string(),
+                            [c[0], c[1], c[2]],
+                        )
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    (regions, objects)
+}
+
+/// Nearest pairs first, one to one, within `radius`: perceived index → true index.
+pub fn match_objects(
+    perceived: &[[f64; 3]],
+    truth: &[[f64; 3]],
+    radius: f64,
+) -> BTreeMap<usize, usize> {
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, p) in perceived.iter().enumerate() {
+        for (j, t) in truth.iter().enumerate() {
+            let d = (0..3).map(|k| (p[k] - t[k]).powi(2)).sum::<f64>().sqrt();
+            if d <= radius {
+                pairs.push((d, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut out = BTreeMap::new();
+    let mut taken = vec![false; truth.len()];
+    for (_, i, j) in pairs {
+        if !out.contains_key(&i) && !taken[j] {
+            out.insert(i, j);
+            taken[j] = true;
+        }
+    }
+    out
+}
+
+/// The ground truth (region, object) at time t: the last intent label at or before t.
+fn truth_at(rec: &Recording, t: i64) -> (Option<String>, Option<String>) {
+    rec.labels
+        .iter()
+        .rfind(|(lt, v)| *lt <= t && v.get("kind").and_then(|k| k.as_str()) == Some("intent"))
+        .map(|(_, v)| {
+            (
+                v["region"].as_str().map(str::to_string),
+                v["object"].as_str().map(str::to_string),
+            )
+        })
+        .unwrap_or((None, None))
+}
+
+/// Replays one recording with a plan.
+pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
+    let plan = load_plan(config)?;
+    let input = InputSettings::from_plan(&plan)?;
+    let rec = read_recording(trial, &input).map_err(|e| CliError::Usage(e.to_string()))?;
+    let mut warnings = rec.warnings.clone();
+    let area = plan.area.ok_or_else(|| {
+        CliError::Usage(format!(
+            "{}: key `readout.area`: missing; `guider replay` needs the area intent",
+            plan.source.display()
+        ))
+    })?;
+    let obj_stage = plan.objects;
+    let det_stage = plan.detections;
+    let grid = rec
+        .map
+        .clone()
+        .ok_or_else(|| CliError::Usage(format!("{}: no map", trial.display())))?;
+    let map_ctx = MapContext::new(grid, plan.map.object_max_extent);
+    let (scene_regions, truth_objects) = scene_of(&rec);
+    let regions = if plan.regions.is_empty() {
+        scene_regions
+    } else {
+        plan.regions.clone()
+    };
+    let snapshots: Vec<_> = rec.snapshot.iter().cloned().map(Arc::new).collect();
+    let streams = Streams::new(rec.odom.clone(), rec.tcp.clone())
+        .and_then(|s| s.with_snapshots(snapshots))
+        .map_err(|m| CliError::Usage(format!("{}: {m}", trial.display())))?;
+    let mut pipeline = Pipeline::new(plan);
+    pipeline
+        .setup(Some(&map_ctx), None)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    let g = *map_ctx.geometry();
+    let handover = rec.manip_start_ns;
+    let mut timeline = Vec::new();
+    let mut beliefs: Vec<(String, Vec<f32>)> = Vec::new();
+    let mut handover_taken = false;
+    let mut last_nav: Option<([f64; 2], f32)> = None;
+    let mut last_region: Option<String> = None;
+    let mut names_by_id: BTreeMap<String, String> = BTreeMap::new();
+    let mut objects: Vec<String> = Vec::new();
+    let mut missed: Vec<String> = Vec::new();
+    let dense = |p: &Pipeline| -> Vec<f32> {
+        let mut d = vec![0.0f32; g.len()];
+        if let Some(b) = p.handle(area).grid() {
+            b.write_dense(&mut d);
+        }
+        d
+    };
+    pipeline.run(&streams, |r, p| -> Result<(), CliError> {
+        if r.tick == 0 {
+            beliefs.push(("start".into(), dense(p)));
+        }
+        if !handover_taken && handover.is_some_and(|h| r.t_ns >= h) {
+            beliefs.push(("handover".into(), dense(p)));
+            handover_taken = true;
+        }
+        // Perception's objects, named once they exist.
+        if objects.is_empty() {
+            if let Some(d) = det_stage.map(|i| p.handle(i)) {
+                if let Output::Detections(d) = d.output() {
+                    if !d.objects.is_empty() {
+                        let perceived: Vec<[f64; 3]> =
+                            d.objects.iter().map(|o| o.centroid).collect();
+                        let truth: Vec<[f64; 3]> = truth_objects.iter().map(|t| t.1).collect();
+                        let m = match_objects(&perceived, &truth, MATCH_RADIUS);
+                        for (i, o) in d.objects.iter().enumerate() {
+                            let name = m
+                                .get(&i)
+                                .map(|&j| truth_objects[j].0.clone())
+                                .unwrap_or_else(|| o.id.clone());
+                            names_by_id.insert(o.id.clone(), name.clone());
+                            objects.push(name);
+                        }
+                        let hit: Vec<usize> = m.values().copied().collect();
+                        missed = (0..truth_objects.len())
+                            .filter(|j| !hit.contains(j))
+                            .map(|j| truth_objects[j].0.clone())
+                            .collect();
+                    }
+                }
+            }
+        }
+        // The area readout changes only when the area stage fires (the Synergy Map's peak is
+        // kept by the layers, O(1)); the region is the one holding the peak's cell centre.
+        if r.tick == 0 || r.fired[area] {
+            let pk = p.handle(area).grid().and_then(|b| b.peak());
+            last_nav = pk.map(|pk| (g.centre(pk.cell), pk.value));
+            last_region = last_nav.and_then(|([x, y], _)| {
+                regions
+                    .iter()
+                    .find(|rg| rg.contains(x, y))
+                    .map(|rg| rg.name.clone())
+            });
+        }
+        let (nav, nav_region) = (last_nav, last_region.clone());
+        let (mut object, mut probs) = (None, Vec::new());
+        if let Some(i) = obj_stage {
+            if let Output::Objects(b) = p.handle(i).output() {
+                if !b.p.is_empty() {
+                    probs = vec![0.0; objects.len()];
+                    let mut best: Option<(f64, &str)> = None;
+                    for (id, &pv) in b.ids.iter().zip(&b.p) {
+                        let name = names_by_id.get(id).map(String::as_str).unwrap_or(id);
+                        if let Some(k) = objects.iter().position(|o| o == name) {
+                            probs[k] = pv;
+                        }
+                        if best.is_none_or(|(bp, _)| pv > bp) {
+                            best = Some((pv, name));
+                        }
+                    }
+                    object = best.map(|(_, n)| n.to_string());
+                }
+            }
+        }
+        let (truth_region, truth_object) = truth_at(&rec, r.t_ns);
+        timeline.push(TimelineRow {
+            t_ns: r.t_ns,
+            nav,
+            nav_region,
+            truth_region,
+            object,
+            truth_object,
+            p: probs,
+        });
+        Ok(())
+    })?;
+    beliefs.push(("end".into(), dense(&pipeline)));
+    if rec.snapshot.is_some() && objects.is_empty() {
+        warnings.push("perception found no object in the snapshot".into());
+    }
+    for i in 0..pipeline.plan().stages.len() {
+        if pipeline.plan().stages[i].spec.output == PortKind::Detections {
+            if let Output::Detections(d) = pipeline.handle(i).output() {
+                warnings.extend(
+                    d.warnings
+                        .iter()
+                        .map(|w| format!("stage `{}`: {w}", pipeline.plan().stages[i].name)),
+                );
+            }
+        }
+    }
+    Ok(Replay {
+        recording: rec,
+        objects,
+        names: names_by_id,
+        missed,
+        timeline,
+        regions,
+        warnings,
+        beliefs,
+    })
+}
+
+fn csv_field(s: Option<&str>) -> String {
+    s.unwrap_or("").replace([',', '\n'], "_")
+}
+
+/// The metrics of one phase of a replay for one predictor: the window [`start`, `end`], the
+/// prediction and the ground truth of each tick chosen by `pick`; `None` when the recording has
+/// no labels or the phase no window.
+pub fn phase_metrics(
+    r: &Replay,
+    start: Option<i64>,
+    end: Option<i64>,
+    pick: impl Fn(&TimelineRow) -> (Option<String>, Option<String>),
+    cfg: &crate::metrics::MetricsConfig,
+) -> Option<Result<crate::metrics::PhaseMetrics, crate::metrics::MetricsError>> {
+    use crate::metrics::{Tick, Window};
+    let (start, end) = (start?, end?);
+    let ticks: Vec<Tick<String>> = r
+        .timeline
+        .iter()
+        .filter_map(|row| {
+            let (p, t) = pick(row);
+            t.map(|t| Tick::new(row.t_ns, p, t))
+        })
+        .collect();
+    let last = ticks.iter().rfind(|t| t.t_ns <= end)?;
+    let final_target = last.truth.clone();
+    Some(crate::metrics::phase_metrics(
+        &ticks,
+        Window::new(start, end),
+        &final_target,
+        cfg,
+    ))
+}
+
+/// GUIDER's metrics on both phases: navigation from the start to `nav_contact` (the predicted
+/// region against the intended one), manipulation from the manipulation start to
+/// `grasp_command` (the predicted object against the intended one).
+pub fn guider_metrics(r: &Replay) -> serde_json::Value {
+    let cfg = crate::metrics::MetricsConfig::default();
+    let rec = &r.recording;
+    let nav = phase_metrics(
+        r,
+        Some(rec.start_ns),
+        rec.event("nav_contact"),
+        |row| (row.nav_region.clone(), row.truth_region.clone()),
+        &cfg,
+    );
+    let manip = phase_metrics(
+        r,
+        rec.manip_start_ns,
+        rec.event("grasp_command"),
+        |row| (row.object.clone(), row.truth_object.clone()),
+        &cfg,
+    );
+    let show = |m: Option<Result<crate::metrics::PhaseMetrics, crate::metrics::MetricsError>>| {
+        match m {
+            None => serde_json::Value::Null,
+            Some(Ok(m)) => {
+                serde_json::json!({"rtcp_s": m.rtcp_s, "stability_pct": m.stability_pct, "correct_at_end": m.correct_at_end})
+            }
+            Some(Err(e)) => serde_json::json!({"error": e.to_string()}),
+        }
+    };
+    serde_json::json!({"navigation": show(nav), "manipulation": show(manip)})
+}
+
+/// Writes `DIR/timeline.csv`, `DIR/metrics.json` and the plots.
+pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(out).map_err(out_err(out))?;
+    let start = r.recording.start_ns;
+    let secs = |t: i64| (t - start) as f64 * 1e-9;
+    let mut csv =
+        String::from("t,nav_x,nav_y,nav_value,nav_region,truth_region,object,truth_object");
+    for o in &r.objects {
+        csv += &format!(",p_{}", o.replace([',', '\n'], "_"));
+    }
+    csv.push('\n');
+    for row in &r.timeline {
+        let (x, y, v) = match row.nav {
+            Some(([x, y], v)) => (x.to_string(), y.to_string(), v.to_string()),
+            None => (String::new(), String::new(), String::new()),
+        };
+        csv += &format!(
+            "{},{x},{y},{v},{},{},{},{}",
+            secs(row.t_ns),
+            csv_field(row.nav_region.as_deref()),
+            csv_field(row.truth_region.as_deref()),
+            csv_field(row.object.as_deref()),
+            csv_field(row.truth_object.as_deref())
+        );
+        for k in 0..r.objects.len() {
+            match row.p.get(k) {
+                Some(p) => csv += &format!(",{p}"),
+                None => csv.push(','),
+            }
+        }
+        csv.push('\n');
+    }
+    let f = out.join("timeline.csv");
+    std::fs::write(&f, csv).map_err(out_err(&f))?;
+
+    let rec = &r.recording;
+    let ev = |name: &str| rec.event(name).map(secs);
+    let at_snapshot = rec.snapshot.as_ref().and_then(|s| {
+        r.timeline
+            .iter()
+            .rfind(|row| row.t_ns <= s.t_ns)
+            .and_then(|row| row.nav.map(|(p, v)| (p, v, row.nav_region.clone())))
+    });
+    let metrics = serde_json::json!({
+        "trial": rec.source.display().to_string(),
+        "duration_s": (rec.end_ns - rec.start_ns) as f64 * 1e-9,
+        "events": {
+            "nav_contact": ev("nav_contact"),
+            "scan_start": ev("scan_start"),
+            "scan_end": ev("scan_end"),
+            "grasp_command": ev("grasp_command"),
+        },
+        "area_at_snapshot": at_snapshot.map(|(p, v, region)| serde_json::json!({"peak": p, "value": v, "region": region})),
+        "guider": guider_metrics(r),
+        "objects": r.objects,
+        "perception_ids": r.names,
+        "missed_objects": r.missed,
+        "warnings": r.warnings,
+    });
+    let f = out.join("metrics.json");
+    std::fs::write(&f, serde_json::to_string_pretty(&metrics).expect("json"))
+        .map_err(out_err(&f))?;
+
+    // Plots: the belief map at the start, the hand-over and the end; the object probabilities.
+    if let Some(map) = &rec.map {
+        let g = map.geometry;
+        let path: Vec<[f64; 2]> = rec.odom.iter().map(|o| [o.x, o.y]).collect();
+        for (name, dense) in &r.beliefs {
+            let peak = dense
+                .iter()
+                .enumerate()
+                .fold(None::<(usize, f32)>, |b, (i, &v)| match b {
+                    Some((_, bv)) if bv >= v => b,
+                    _ => Some((i, v)),
+                })
+                .map(|(i, _)| g.centre(i));
+            let png = out.join(format!("belief_{name}.png"));
+            crate::plot::belief_png(
+                &png,
+                dense,
+                &g,
+                &path,
+                peak,
+                &format!("Synergy Map ({name})"),
+            )
+            .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+        }
+    }
+    if !r.objects.is_empty() {
+        let rows: Vec<&TimelineRow> = r.timeline.iter().filter(|row| !row.p.is_empty()).collect();
+        let t: Vec<f64> = rows.iter().map(|row| secs(row.t_ns)).collect();
+        let series: Vec<Vec<f64>> = (0..r.objects.len())
+            .map(|k| rows.iter().map(|row| row.p[k]).collect())
+            .collect();
+        let events: Vec<(f64, String)> = rec
+            .events
+            .iter()
+            .filter(|(te, v)| {
+                let named = v["event"] == "cue"
+                    || v["event"] == "grasp_command"
+                    || v["event"] == "scan_end";
+                named && t.first().is_some_and(|&t0| secs(*te) >= t0)
+            })
+            .map(|(t, v)| (secs(*t), v["event"].as_str().unwrap_or("?").to_string()))
+            .collect();
+        let png = out.join("probabilities.png");
+        crate::plot::probs_png(
+            &png,
+            &t,
+            &r.objects,
+            &series,
+            &events,
+            "Object probabilities",
+        )
+        .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// `guider replay`: the text to print on success.
+pub fn replay_command(trial: &Path, config: Option<&Path>, out: &Path) -> Result<String, CliError> {
+    let r = replay(trial, config)?;
+    write_outputs(&r, out)?;
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(format!(
+        "{} ticks, {} objects ({} missed); outputs in {}\n",
+        r.timeline.len(),
+        r.objects.len(),
+        r.missed.len(),
+        out.display()
+    ))
+}
