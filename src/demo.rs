@@ -155,6 +155,7 @@ pub fn drive(waypoints: &[[f64; 2]], speed: f64, ramp: f64, hz: f64) -> Vec<Odom
             y: a[1] + dir[1] * s_left,
             vx: dir[0] * v,
             vy: dir[1] * v,
+            yaw: None,
         });
     }
     out

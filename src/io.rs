@@ -278,6 +278,7 @@ pub fn load_odom(path: &Path) -> Result<Vec<OdomSample>, InputError> {
             y: v[2],
             vx: v[3],
             vy: v[4],
+            yaw: None,
         })
         .collect())
 }
@@ -398,7 +399,8 @@ mod tests {
                 x: 1.0,
                 y: 2.0,
                 vx: 3.0,
-                vy: 4.0
+                vy: 4.0,
+                yaw: None
             }
         );
         assert_eq!(seconds_to_ns(0.1), 100_000_000);

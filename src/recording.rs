@@ -572,6 +572,7 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
             y: tr.y,
             vx: v_map.x,
             vy: v_map.y,
+            yaw: Some(base.rotation.euler_angles().2),
         });
         odom_yaw.push(base.rotation.euler_angles().2);
     }

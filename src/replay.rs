@@ -43,6 +43,9 @@ pub struct TimelineRow {
     pub truth_object: Option<String>,
     /// Every object's probability, in [`Replay::objects`] order (empty before the snapshot).
     pub p: Vec<f64>,
+    /// The prediction of each compared method (`[readout.compare]`, in [`Replay::methods`]
+    /// order): a region name (navigation) or an object's scoring name (manipulation).
+    pub compare: Vec<Option<String>>,
 }
 
 /// What one replay produced.
@@ -64,6 +67,8 @@ pub struct Replay {
     pub warnings: Vec<String>,
     /// Dense area belief at the start, at the manipulation hand-over and at the end.
     pub beliefs: Vec<(String, Vec<f32>)>,
+    /// The compared methods: (name, phase).
+    pub methods: Vec<(String, guider_core::Phase)>,
 }
 
 /// The regions and true objects the labels' scene message describes.
@@ -171,6 +176,7 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
     })?;
     let obj_stage = plan.objects;
     let det_stage = plan.detections;
+    let compared = plan.compare.clone();
     let grid = rec
         .map
         .clone()
@@ -187,6 +193,7 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
         .and_then(|s| s.with_snapshots(snapshots))
         .map_err(|m| CliError::Usage(format!("{}: {m}", trial.display())))?;
     let mut pipeline = Pipeline::new(plan);
+    pipeline.set_regions(regions.clone());
     pipeline
         .setup(Some(&map_ctx), None)
         .map_err(|e| CliError::Run(e.to_string()))?;
@@ -273,8 +280,30 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
                 }
             }
         }
+        let compare: Vec<Option<String>> = compared
+            .iter()
+            .map(|c| match p.handle(c.stage).output() {
+                Output::Objects(b) => {
+                    let mut best: Option<(f64, &str)> = None;
+                    for (id, &pv) in b.ids.iter().zip(&b.p) {
+                        if best.is_none_or(|(bp, _)| pv > bp) {
+                            best = Some((pv, id));
+                        }
+                    }
+                    best.map(|(_, id)| match c.phase {
+                        guider_core::Phase::Navigation => id.to_string(),
+                        guider_core::Phase::Manipulation => names_by_id
+                            .get(id)
+                            .cloned()
+                            .unwrap_or_else(|| id.to_string()),
+                    })
+                }
+                _ => None,
+            })
+            .collect();
         let (truth_region, truth_object) = truth_at(&rec, r.t_ns);
         timeline.push(TimelineRow {
+            compare,
             t_ns: r.t_ns,
             nav,
             nav_region,
@@ -309,6 +338,10 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
         regions,
         warnings,
         beliefs,
+        methods: compared
+            .iter()
+            .map(|c| (c.method.clone(), c.phase))
+            .collect(),
     })
 }
 
@@ -346,36 +379,97 @@ pub fn phase_metrics(
     ))
 }
 
-/// GUIDER's metrics on both phases: navigation from the start to `nav_contact` (the predicted
-/// region against the intended one), manipulation from the manipulation start to
-/// `grasp_command` (the predicted object against the intended one).
-pub fn guider_metrics(r: &Replay) -> serde_json::Value {
-    let cfg = crate::metrics::MetricsConfig::default();
+/// One scored (method, phase) of a replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    /// `guider` or a compared method's name.
+    pub method: String,
+    /// The phase.
+    pub phase: guider_core::Phase,
+    /// The metrics (an error when the phase's window is unusable).
+    pub metrics: Result<crate::metrics::PhaseMetrics, String>,
+}
+
+/// Every method's metrics on its phases: GUIDER on both, each compared method on its own.
+/// Navigation runs from the start to `nav_contact` (the predicted region against the intended
+/// one), manipulation from the manipulation start to `grasp_command` (the predicted object
+/// against the intended one). Phases a recording cannot score (no labels, no window) are left out.
+pub fn score(r: &Replay, cfg: &crate::metrics::MetricsConfig) -> Vec<Scored> {
+    use guider_core::Phase;
     let rec = &r.recording;
-    let nav = phase_metrics(
-        r,
-        Some(rec.start_ns),
-        rec.event("nav_contact"),
-        |row| (row.nav_region.clone(), row.truth_region.clone()),
-        &cfg,
-    );
-    let manip = phase_metrics(
-        r,
-        rec.manip_start_ns,
-        rec.event("grasp_command"),
-        |row| (row.object.clone(), row.truth_object.clone()),
-        &cfg,
-    );
-    let show = |m: Option<Result<crate::metrics::PhaseMetrics, crate::metrics::MetricsError>>| {
-        match m {
-            None => serde_json::Value::Null,
-            Some(Ok(m)) => {
-                serde_json::json!({"rtcp_s": m.rtcp_s, "stability_pct": m.stability_pct, "correct_at_end": m.correct_at_end})
-            }
-            Some(Err(e)) => serde_json::json!({"error": e.to_string()}),
-        }
+    let window = |phase: Phase| match phase {
+        Phase::Navigation => (Some(rec.start_ns), rec.event("nav_contact")),
+        Phase::Manipulation => (rec.manip_start_ns, rec.event("grasp_command")),
     };
-    serde_json::json!({"navigation": show(nav), "manipulation": show(manip)})
+    let truth = |row: &TimelineRow, phase: Phase| match phase {
+        Phase::Navigation => row.truth_region.clone(),
+        Phase::Manipulation => row.truth_object.clone(),
+    };
+    let mut out = Vec::new();
+    for phase in [Phase::Navigation, Phase::Manipulation] {
+        let (s, e) = window(phase);
+        let m = phase_metrics(
+            r,
+            s,
+            e,
+            |row| {
+                let p = match phase {
+                    Phase::Navigation => row.nav_region.clone(),
+                    Phase::Manipulation => row.object.clone(),
+                };
+                (p, truth(row, phase))
+            },
+            cfg,
+        );
+        if let Some(m) = m {
+            out.push(Scored {
+                method: "guider".into(),
+                phase,
+                metrics: m.map_err(|e| e.to_string()),
+            });
+        }
+        for (k, (name, ph)) in r.methods.iter().enumerate() {
+            if *ph != phase {
+                continue;
+            }
+            let m = phase_metrics(
+                r,
+                s,
+                e,
+                |row| (row.compare[k].clone(), truth(row, phase)),
+                cfg,
+            );
+            if let Some(m) = m {
+                out.push(Scored {
+                    method: name.clone(),
+                    phase,
+                    metrics: m.map_err(|e| e.to_string()),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// [`score`] as JSON: `{method: {phase: {rtcp_s, stability_pct, correct_at_end}}}`.
+pub fn scores_json(scored: &[Scored]) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for s in scored {
+        let v = match &s.metrics {
+            Ok(x) => {
+                serde_json::json!({"rtcp_s": x.rtcp_s, "stability_pct": x.stability_pct, "correct_at_end": x.correct_at_end})
+            }
+            Err(e) => serde_json::json!({"error": e}),
+        };
+        if let Some(o) = m
+            .entry(s.method.clone())
+            .or_insert_with(|| serde_json::json!({}))
+            .as_object_mut()
+        {
+            o.insert(s.phase.name().to_string(), v);
+        }
+    }
+    serde_json::Value::Object(m)
 }
 
 /// Writes `DIR/timeline.csv`, `DIR/metrics.json` and the plots.
@@ -412,6 +506,22 @@ pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
     }
     let f = out.join("timeline.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
+    if !r.methods.is_empty() {
+        let mut csv = String::from("t");
+        for (m, _) in &r.methods {
+            csv += &format!(",{m}");
+        }
+        csv.push('\n');
+        for row in &r.timeline {
+            csv += &secs(row.t_ns).to_string();
+            for p in &row.compare {
+                csv += &format!(",{}", csv_field(p.as_deref()));
+            }
+            csv.push('\n');
+        }
+        let f = out.join("baselines.csv");
+        std::fs::write(&f, csv).map_err(out_err(&f))?;
+    }
 
     let rec = &r.recording;
     let ev = |name: &str| rec.event(name).map(secs);
@@ -431,7 +541,7 @@ pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
             "grasp_command": ev("grasp_command"),
         },
         "area_at_snapshot": at_snapshot.map(|(p, v, region)| serde_json::json!({"peak": p, "value": v, "region": region})),
-        "guider": guider_metrics(r),
+        "methods": scores_json(&score(r, &crate::metrics::MetricsConfig::default())),
         "objects": r.objects,
         "perception_ids": r.names,
         "missed_objects": r.missed,

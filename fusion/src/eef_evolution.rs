@@ -1266,6 +1266,7 @@ beta_other = 0.004
             y: 0.0,
             vx: 0.0,
             vy: 0.0,
+            yaw: None,
         }];
         let streams = Streams::new(odom, tcp.clone()).unwrap();
         let mut got = Vec::new();

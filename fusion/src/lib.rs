@@ -5,8 +5,10 @@
 //! computes; each registers itself with `inventory::submit!` at the bottom of its file.
 
 pub mod base_layer;
+pub mod boir;
 pub mod decay;
 pub mod eef_evolution;
+pub mod forecast_baseline;
 pub mod lazy_grid;
 pub mod motion_layer;
 pub mod synergy_layer;

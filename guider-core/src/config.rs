@@ -120,6 +120,39 @@ pub struct Plan {
     /// The `[input]` table: how the program reading the observations finds them (topic names,
     /// frames of a recording). The core does not interpret it.
     pub input: Section,
+    /// Further predictors to score beside GUIDER (`[readout.compare]`), by stage name.
+    pub compare: Vec<Compared>,
+}
+
+/// Which phase of a trial a compared predictor predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Phase {
+    /// The area (region) intent, from the start to the arrival.
+    Navigation,
+    /// The object intent, from the manipulation start to the grasp command.
+    Manipulation,
+}
+
+impl Phase {
+    /// `navigation` or `manipulation`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Navigation => "navigation",
+            Phase::Manipulation => "manipulation",
+        }
+    }
+}
+
+/// A predictor scored beside GUIDER: a stage whose object belief ranks the phase's goals (the
+/// regions by name for navigation, the perceived objects by id for manipulation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compared {
+    /// The method's name in the results (the key in `[readout.compare]`).
+    pub method: String,
+    /// The stage.
+    pub stage: usize,
+    /// Its phase.
+    pub phase: Phase,
 }
 
 /// A config table the core passes through unparsed (`[input]`), with the location of each of
@@ -217,6 +250,10 @@ impl Plan {
         self.area = remap(self.area);
         self.objects = remap(self.objects);
         self.detections = remap(self.detections);
+        self.compare = std::mem::take(&mut self.compare)
+            .into_iter()
+            .filter_map(|c| remap(Some(c.stage)).map(|stage| Compared { stage, ..c }))
+            .collect();
     }
 
     /// A human-readable account of the resolved pipeline and its execution order.
@@ -474,6 +511,16 @@ struct ReadoutCfg {
     detections: Option<String>,
     #[serde(default)]
     regions: Vec<RegionCfg>,
+    /// method name → `{ stage = "...", phase = "navigation" | "manipulation" }`.
+    #[serde(default)]
+    compare: BTreeMap<String, CompareCfg>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CompareCfg {
+    stage: String,
+    phase: String,
 }
 
 #[derive(Deserialize)]
@@ -981,6 +1028,37 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         &readout.detections,
         crate::belief::PortKind::Detections,
     )?;
+    let mut compare = Vec::new();
+    for (method, c) in &readout.compare {
+        let key = format!("compare.{method}.stage");
+        let stage = find(
+            &key,
+            &Some(c.stage.clone()),
+            crate::belief::PortKind::Objects,
+        )?
+        .expect("named");
+        let phase = match c.phase.as_str() {
+            "navigation" => Phase::Navigation,
+            "manipulation" => Phase::Manipulation,
+            other => {
+                return Err(cx.err(
+                    format!("readout.compare.{method}.phase"),
+                    format!("{other:?}: expected \"navigation\" or \"manipulation\""),
+                ))
+            }
+        };
+        if method == "guider" {
+            return Err(cx.err(
+                format!("readout.compare.{method}"),
+                "`guider` names the pipeline's own readouts; choose another method name",
+            ));
+        }
+        compare.push(Compared {
+            method: method.clone(),
+            stage,
+            phase,
+        });
+    }
     Ok(Plan {
         source: path.to_path_buf(),
         dt_ns,
@@ -994,5 +1072,6 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         detections,
         regions,
         input,
+        compare,
     })
 }

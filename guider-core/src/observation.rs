@@ -18,6 +18,9 @@ pub struct OdomSample {
     pub vx: f64,
     /// Velocity v_y (m/s).
     pub vy: f64,
+    /// Heading (yaw, rad from the map's +x axis), when the source gives one (recordings do; the
+    /// odometry CSV may not). The Synergy Map does not use it; baselines such as BOIR do.
+    pub yaw: Option<f64>,
 }
 
 /// One tool-centre-point sample.

@@ -18,6 +18,9 @@ pub struct SetupContext<'a> {
     pub map: Option<&'a MapContext>,
     /// The object hypotheses, when the run has them.
     pub objects: Option<&'a [ObjectSpec]>,
+    /// The regions of interest (the config's `[readout] regions`, or those a recording names);
+    /// empty when there are none.
+    pub regions: &'a [crate::region::Region],
     /// The base tick Δt (ns).
     pub dt_ns: i64,
 }

@@ -34,6 +34,8 @@ pub struct TickReport<'a> {
 pub struct Pipeline {
     plan: Plan,
     fired: Vec<bool>,
+    /// The regions handed to the stages at setup (the plan's unless replaced).
+    regions: Vec<crate::region::Region>,
     /// Per stage: (calls, total wall time), kept only when profiling is on.
     profile: Option<Vec<(u64, std::time::Duration)>>,
 }
@@ -54,10 +56,17 @@ impl Pipeline {
     pub fn new(plan: Plan) -> Self {
         let n = plan.stages.len();
         Self {
+            regions: plan.regions.clone(),
             plan,
             fired: vec![false; n],
             profile: None,
         }
+    }
+
+    /// Replaces the regions the stages receive at setup (e.g. those a recording's labels name,
+    /// when the config has none).
+    pub fn set_regions(&mut self, regions: Vec<crate::region::Region>) {
+        self.regions = regions;
     }
 
     /// Turns per-stage wall-time measurement on or off (off by default). The times are for
@@ -102,6 +111,7 @@ impl Pipeline {
         let ctx = SetupContext {
             map,
             objects,
+            regions: &self.regions,
             dt_ns: self.plan.dt_ns,
         };
         for s in &mut self.plan.stages {

@@ -44,6 +44,7 @@ impl OdomState {
             y: self.y,
             vx: c * self.vx_body - s * self.vy_body,
             vy: s * self.vx_body + c * self.vy_body,
+            yaw: Some(self.yaw),
         }
     }
 }

@@ -185,6 +185,7 @@ fn run_small(plan: guider_core::Plan) -> Result<u64, guider_core::RunError> {
             y: 0.1 * k as f64,
             vx: 0.5,
             vy: 0.5,
+            yaw: None,
         })
         .collect();
     let tcp = guider::demo::reach([0.2, 0.0, 0.3], [0.6, 0.0, 0.1], 0.2, 0.0);

@@ -54,6 +54,7 @@ fn built_in_default_is_configs_guider_toml() {
         order,
         [
             "base",
+            "boir",
             "depth_cloud",
             "motion_evidence",
             "motion",
@@ -67,6 +68,7 @@ fn built_in_default_is_configs_guider_toml() {
             "fused",
             "cascade",
             "pool",
+            "forecast",
             "synergy",
             "map",
             "area_prior",
@@ -164,7 +166,7 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 18);
+    assert_eq!(plan.stages.len(), 20);
 }
 
 #[test]

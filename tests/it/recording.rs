@@ -463,13 +463,20 @@ fn replay_writes_the_timeline_and_scores_both_phases_the_same_way_twice() {
     // T1 is a direct grasp: at contact the Synergy Map names R3, at the grasp command the EEF
     // layer names the yellow cube.
     for phase in ["navigation", "manipulation"] {
-        let p = &m["guider"][phase];
+        let p = &m["methods"]["guider"][phase];
         assert_eq!(p["correct_at_end"], true, "{phase}: {p}");
         assert!(p["rtcp_s"].as_f64().unwrap() > 0.0, "{phase}: {p}");
         let s = p["stability_pct"].as_f64().unwrap();
         assert!((0.0..=100.0).contains(&s), "{phase}: {p}");
     }
     assert_eq!(m["area_at_snapshot"]["region"], "R3");
+    // The baselines are scored on their own phase, the same way.
+    for (method, phase) in [("boir", "navigation"), ("forecast", "manipulation")] {
+        let p = &m["methods"][method][phase];
+        let s = p["stability_pct"].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&s), "{method}: {p}");
+    }
+    assert!(d.path().join("a/baselines.csv").is_file());
     for f in [
         "belief_start.png",
         "belief_handover.png",
