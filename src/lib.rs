@@ -6,6 +6,7 @@
 
 pub mod commands;
 pub mod demo;
+pub mod evaluate;
 pub mod io;
 pub mod io_vision;
 pub mod metrics;

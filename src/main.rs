@@ -117,6 +117,26 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Evaluate every trial of a folder: GUIDER and the baselines, metrics per phase, the paper's statistics.
+    Evaluate {
+        /// Folder of trials (*.mcap, e.g. from `guider simulate`).
+        trials: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder: trials.csv, summary.csv, table.md, trials/<name>/.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The whole study on built-in defaults: simulate the 25 trials (once, cached) and evaluate them.
+    Study {
+        /// Output folder: trials/ (the recordings) and evaluation/.
+        #[arg(long)]
+        out: PathBuf,
+        /// Study seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Summarise a recording (one .mcap file or a rosbag2 folder): topics, types, counts, duration, labels.
     Inspect {
         /// The recording.
@@ -216,6 +236,21 @@ fn main() -> ExitCode {
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }),
         Command::Inspect { file } => guider::simulate::inspect(file),
+        Command::Evaluate {
+            trials,
+            config,
+            out,
+        } => guider::evaluate::evaluate(
+            trials,
+            config.as_deref(),
+            out,
+            std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        ),
+        Command::Study { out, seed } => guider::evaluate::study(
+            out,
+            *seed,
+            std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        ),
         Command::Replay { trial, config, out } => {
             guider::replay::replay_command(trial, config.as_deref(), out)
         }

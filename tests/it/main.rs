@@ -5,6 +5,7 @@ mod config_fuzz;
 mod configs;
 mod determinism;
 mod docs;
+mod evaluate;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;

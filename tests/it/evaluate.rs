@@ -1,0 +1,99 @@
+//! Issue 5, items 5, 6 and 9: `guider evaluate` twice gives identical files; the summary's
+//! statistics on hand-made rows.
+
+use guider::evaluate::{summarise, TrialRow};
+
+#[test]
+fn evaluate_twice_gives_identical_files() {
+    let d = crate::tmp();
+    let trials = d.path().join("trials");
+    std::fs::create_dir_all(&trials).unwrap();
+    let world = guider_sim::defaults::warehouse().unwrap();
+    let task = guider_sim::defaults::task("T1").unwrap();
+    let cfg = guider_sim::SimConfig {
+        image_downscale: 4,
+        ..Default::default()
+    };
+    for k in [1u32, 5] {
+        let style = guider_sim::Style::participant(k, 0).unwrap();
+        let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
+        guider::record::write_trial(&t, &trials.join(format!("P{k}_T1.mcap"))).unwrap();
+    }
+    let run = |out: &std::path::Path| {
+        guider::evaluate::evaluate(&trials, None, out, false).unwrap();
+        ["trials.csv", "summary.csv", "table.md"].map(|f| std::fs::read(out.join(f)).unwrap())
+    };
+    let a = run(&d.path().join("a"));
+    let b = run(&d.path().join("b"));
+    assert!(a == b, "evaluate is not deterministic");
+    let trials_csv = String::from_utf8(a[0].clone()).unwrap();
+    let mut lines = trials_csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("participant,task,phase,method,rtcp_s,stability_pct,correct_at_end")
+    );
+    // Both participants, navigation scored for GUIDER and BOIR, sorted.
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.iter().any(|r| r.starts_with("P1,T1,navigation,boir,")));
+    assert!(rows
+        .iter()
+        .any(|r| r.starts_with("P5,T1,navigation,guider,")));
+    let first_p5 = rows.iter().position(|r| r.starts_with("P5")).unwrap();
+    assert!(rows[..first_p5].iter().all(|r| r.starts_with("P1")));
+    let summary = String::from_utf8(a[1].clone()).unwrap();
+    assert!(summary.starts_with(
+        "task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs\n"
+    ));
+    assert!(summary.contains("\npooled,navigation,rtcp_s,guider,boir,"));
+    // A folder without trials is a one-line error.
+    let e = guider::evaluate::evaluate(d.path(), None, &d.path().join("c"), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no .mcap trial"), "{e}");
+}
+
+fn row(p: u32, method: &str, rtcp: f64, stab: f64) -> TrialRow {
+    TrialRow {
+        participant: format!("P{p}"),
+        task: "T1".into(),
+        phase: "navigation",
+        method: method.into(),
+        rtcp_s: rtcp,
+        stability_pct: stab,
+        correct_at_end: true,
+    }
+}
+
+#[test]
+fn summary_pairs_by_participant_and_tests_exactly() {
+    // Five pairs, GUIDER ahead in every RTCP (differences 1, 2, 3, 4, 5: W+ = 15 of 15):
+    // p1 = 1/32, p2 = 2/32 = 1/16, r = +1. Stabilities equal: every difference zero → "–".
+    let mut rows = Vec::new();
+    for p in 1..=5 {
+        rows.push(row(p, "guider", 10.0 + 2.0 * p as f64, 90.0));
+        rows.push(row(p, "boir", 10.0 + p as f64, 90.0));
+    }
+    let s = summarise(&rows);
+    let rtcp = s
+        .iter()
+        .find(|r| r.task == "T1" && r.metric == "rtcp_s")
+        .unwrap();
+    assert_eq!(rtcp.n, 5);
+    assert_eq!(rtcp.p1, Some(1.0 / 32.0));
+    assert_eq!(rtcp.p2, Some(1.0 / 16.0));
+    assert_eq!(rtcp.r_bs, Some(1.0));
+    // Medians: GUIDER {12, 14, 16, 18, 20} → 16, MAD = median{4, 2, 0, 2, 4} = 2; BOIR 13 ± 1.
+    assert_eq!((rtcp.a.median, rtcp.a.mad), (16.0, 2.0));
+    assert_eq!((rtcp.b.median, rtcp.b.mad), (13.0, 1.0));
+    let stab = s
+        .iter()
+        .find(|r| r.task == "T1" && r.metric == "stability_pct")
+        .unwrap();
+    assert_eq!((stab.p2, stab.p1, stab.r_bs), (None, None, None));
+    // The pooled rows exist and equal T1's here (one task).
+    let pooled = s
+        .iter()
+        .find(|r| r.task == "pooled" && r.metric == "rtcp_s")
+        .unwrap();
+    assert_eq!(pooled.p2, rtcp.p2);
+}
