@@ -19,13 +19,27 @@ fn evaluate_twice_gives_identical_files() {
         let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
         guider::record::write_trial(&t, &trials.join(format!("P{k}_T1.mcap"))).unwrap();
     }
-    let run = |out: &std::path::Path| {
-        guider::evaluate::evaluate(&trials, None, out, false).unwrap();
+    let read = |out: &std::path::Path| {
         ["trials.csv", "summary.csv", "table.md"].map(|f| std::fs::read(out.join(f)).unwrap())
     };
-    let a = run(&d.path().join("a"));
-    let b = run(&d.path().join("b"));
-    assert!(a == b, "evaluate is not deterministic");
+    // In process (the test's thread pool), then the binary on one thread: the same bytes.
+    guider::evaluate::evaluate(&trials, None, &d.path().join("a"), false).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_guider"))
+        .env("RAYON_NUM_THREADS", "1")
+        .arg("evaluate")
+        .arg(&trials)
+        .arg("--out")
+        .arg(d.path().join("b"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = read(&d.path().join("a"));
+    let b = read(&d.path().join("b"));
+    assert!(
+        a == b,
+        "evaluate is not deterministic across runs and thread counts"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Paired intent prediction results"));
     let trials_csv = String::from_utf8(a[0].clone()).unwrap();
     let mut lines = trials_csv.lines();
     assert_eq!(
