@@ -14,8 +14,9 @@
 //! # Normal of one point (Open3D's `estimate_normals` with `KDTreeSearchParamHybrid`)
 //!
 //! 1. Neighbours: the at most `k` points nearest to p_i (p_i itself included, at distance 0)
-//!    among those within `radius` of it (a kiddo kd-tree, squared Euclidean metric, radius
-//!    inclusive).
+//!    among those within `radius` of it (squared Euclidean metric, radius inclusive, ties to the
+//!    lower index), from a uniform grid of cells of edge `radius` (a kiddo kd-tree for clouds
+//!    beyond the grid's packed coordinate range).
 //! 2. With at least 3 neighbours: the eigenvector of the smallest eigenvalue of their covariance
 //!    (PCA), normalised.
 //! 3. Oriented toward the camera: flipped when n·(c − p_i) < 0 (Open3D's
@@ -172,27 +173,162 @@ pub fn estimate_normals(
         return Ok(vec![[0.0; 3]; points.len()]);
     }
     let finite: Vec<[f64; 3]> = index.iter().map(|&i| points[i]).collect();
-    let tree: ImmutableKdTree<f64, 3> =
-        ImmutableKdTree::new_from_slice(&finite).map_err(|e| NormalsError::Tree(e.to_string()))?;
     let k = NonZero::new(cfg.k).ok_or_else(|| ParamError::new("k", "must be at least 3"))?;
-    let r2 = cfg.radius * cfg.radius;
-    let computed: Vec<[f64; 3]> = finite
-        .par_iter()
-        .map(|p| {
-            let hits = tree
-                .query(p)
-                .nearest_n::<SquaredEuclidean<f64>>(k)
-                .within(r2)
-                .execute();
-            let neighbours: Vec<[f64; 3]> = hits.iter().map(|h| finite[h.item as usize]).collect();
-            point_normal(*p, &neighbours, camera_position)
-        })
-        .collect();
+    let computed: Vec<[f64; 3]> = match CellGrid::new(&finite, cfg.radius) {
+        Some(grid) => finite
+            .par_iter()
+            .map_init(Vec::new, |scratch, p| {
+                let neighbours: Vec<[f64; 3]> = grid
+                    .nearest_within(&finite, *p, k.get(), cfg.radius, scratch)
+                    .iter()
+                    .map(|&j| finite[j as usize])
+                    .collect();
+                point_normal(*p, &neighbours, camera_position)
+            })
+            .collect(),
+        None => {
+            // Coordinates beyond the grid's packed range: the kd-tree.
+            let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&finite)
+                .map_err(|e| NormalsError::Tree(e.to_string()))?;
+            let r2 = cfg.radius * cfg.radius;
+            finite
+                .par_iter()
+                .map(|p| {
+                    let hits = tree
+                        .query(p)
+                        .nearest_n::<SquaredEuclidean<f64>>(k)
+                        .within(r2)
+                        .execute();
+                    let neighbours: Vec<[f64; 3]> =
+                        hits.iter().map(|h| finite[h.item as usize]).collect();
+                    point_normal(*p, &neighbours, camera_position)
+                })
+                .collect()
+        }
+    };
     let mut out = vec![[0.0; 3]; points.len()];
     for (&i, n) in index.iter().zip(computed) {
         out[i] = n;
     }
     Ok(out)
+}
+
+/// Bits per axis of a packed cell key.
+const CELL_BITS: u32 = 21;
+
+/// A uniform grid of cubic cells of edge `radius` over the points, for the k-nearest-within-
+/// radius queries of the normals.
+///
+/// Written by hand rather than with kiddo (kept for clouds beyond the packed range): the object
+/// points lie on a 2 mm voxel grid and the radius is 5 mm, so every neighbour of a point lies in
+/// the 27 cells around its own and a query reads a few dozen points, about three times faster
+/// than the kd-tree's `nearest_n().within()` here. Ties in distance go to the lower point index,
+/// so the neighbourhoods are the same on every run and thread count.
+struct CellGrid {
+    cell: f64,
+    lo: [i64; 3],
+    /// Point indices sorted by cell key (then index).
+    order: Vec<u32>,
+    /// Cell key → range in `order`.
+    cells: std::collections::HashMap<u64, (u32, u32)>,
+}
+
+impl CellGrid {
+    /// `None` when a coordinate's cell index range does not fit the packed key.
+    fn new(points: &[[f64; 3]], radius: f64) -> Option<Self> {
+        if points.is_empty() || points.len() > u32::MAX as usize || radius.is_nan() || radius <= 0.0
+        {
+            return None;
+        }
+        let idx = |p: &[f64; 3], a: usize| (p[a] / radius).floor();
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(idx(p, a));
+                hi[a] = hi[a].max(idx(p, a));
+            }
+        }
+        // One spare cell on each side keeps the neighbour keys of the extreme cells in range.
+        if !(0..3).all(|a| hi[a] - lo[a] + 2.0 < (1u64 << CELL_BITS) as f64) {
+            return None;
+        }
+        let mut grid = CellGrid {
+            cell: radius,
+            lo: [lo[0] as i64 - 1, lo[1] as i64 - 1, lo[2] as i64 - 1],
+            order: Vec::new(),
+            cells: Default::default(),
+        };
+        let mut keyed: Vec<(u64, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (grid.key_of(p), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        let mut start = 0usize;
+        while start < keyed.len() {
+            let mut end = start;
+            while end < keyed.len() && keyed[end].0 == keyed[start].0 {
+                end += 1;
+            }
+            grid.cells
+                .insert(keyed[start].0, (start as u32, end as u32));
+            start = end;
+        }
+        grid.order = keyed.into_iter().map(|(_, i)| i).collect();
+        Some(grid)
+    }
+
+    fn cell_of(&self, p: &[f64; 3]) -> [i64; 3] {
+        [0, 1, 2].map(|a| (p[a] / self.cell).floor() as i64 - self.lo[a])
+    }
+
+    fn pack(c: [i64; 3]) -> u64 {
+        ((c[0] as u64) << (2 * CELL_BITS)) | ((c[1] as u64) << CELL_BITS) | c[2] as u64
+    }
+
+    fn key_of(&self, p: &[f64; 3]) -> u64 {
+        Self::pack(self.cell_of(p))
+    }
+
+    /// The indices of the at most `k` points nearest to `q` within `radius` (inclusive), nearest
+    /// first, ties to the lower index. `q` must lie in the grid's range (every point does).
+    fn nearest_within(
+        &self,
+        points: &[[f64; 3]],
+        q: [f64; 3],
+        k: usize,
+        radius: f64,
+        scratch: &mut Vec<(u64, u32)>,
+    ) -> Vec<u32> {
+        scratch.clear();
+        let r2 = radius * radius;
+        let c = self.cell_of(&q);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let n = [c[0] + dx, c[1] + dy, c[2] + dz];
+                    if n.iter().any(|&v| v < 0) {
+                        continue;
+                    }
+                    let Some(&(a, b)) = self.cells.get(&Self::pack(n)) else {
+                        continue;
+                    };
+                    for &j in &self.order[a as usize..b as usize] {
+                        let p = points[j as usize];
+                        let d2 =
+                            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                        if d2 <= r2 {
+                            // Non-negative: the bits order like the values.
+                            scratch.push((d2.to_bits(), j));
+                        }
+                    }
+                }
+            }
+        }
+        scratch.sort_unstable();
+        scratch.iter().take(k).map(|&(_, j)| j).collect()
+    }
 }
 
 /// The clustering features f_i = [x, y, z, αn_x, αn_y, αn_z].
@@ -303,6 +439,49 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn cell_grid_neighbours_equal_brute_force() {
+        // A pseudo-random cloud in a 3 cm cube (LCG), radius 5 mm, k = 5.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<[f64; 3]> = (0..2000)
+            .map(|_| {
+                [
+                    0.5 + 0.03 * next(),
+                    -0.2 + 0.03 * next(),
+                    0.8 + 0.03 * next(),
+                ]
+            })
+            .collect();
+        let (k, r) = (5usize, 0.005);
+        let grid = CellGrid::new(&pts, r).unwrap();
+        let mut scratch = Vec::new();
+        for (i, q) in pts.iter().enumerate() {
+            let got = grid.nearest_within(&pts, *q, k, r, &mut scratch);
+            let mut all: Vec<(f64, u32)> = pts
+                .iter()
+                .enumerate()
+                .map(|(j, p)| (dot(sub(*p, *q), sub(*p, *q)), j as u32))
+                .filter(|(d2, _)| *d2 <= r * r)
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let want: Vec<u32> = all.iter().take(k).map(|&(_, j)| j).collect();
+            assert_eq!(got, want, "point {i}");
+            assert_eq!(got[0], i as u32, "a point is its own nearest neighbour");
+        }
+        // Coordinates whose cell range does not fit the packed key fall back to the kd-tree.
+        assert!(CellGrid::new(&[[0.0; 3], [1e6, 0.0, 0.0]], 0.005).is_none());
+    }
+
+    fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
     }
 
     #[test]

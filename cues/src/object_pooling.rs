@@ -628,17 +628,29 @@ impl guider_core::Cue for PoolingStage {
         let mut no_depth = 0usize;
         for o in pooled.objects {
             let k = out.objects.len();
-            // 3D centroid: mean base-frame point of the object's pixels with a depth reading.
+            // One pass over the object's bounding box: its 3D centroid (the mean base-frame point
+            // of its pixels with a depth reading) and its overlap with each candidate object.
             let (mut sum, mut n) = ([0.0f64; 3], 0usize);
-            for (i, _) in o.mask.data.iter().enumerate().filter(|(_, &m)| m) {
-                let (u, v) = ((i as u32) % snap.depth.width, (i as u32) / snap.depth.width);
-                if let Some(z) = snap.depth.metres(u, v) {
-                    let p = guider_core::vision::transform(
-                        &snap.pose,
-                        snap.intrinsics.reproject(u as f64, v as f64, z),
-                    );
-                    sum.iter_mut().zip(p).for_each(|(s, q)| *s += q);
-                    n += 1;
+            let mut overlap = vec![0usize; candidates.len()];
+            let w = snap.depth.width as usize;
+            let [u0, v0, u1, v1] = o.bbox;
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let i = v as usize * w + u as usize;
+                    if !o.mask.data[i] {
+                        continue;
+                    }
+                    if let Some(c) = overlap.get_mut(labels[i] as usize) {
+                        *c += 1;
+                    }
+                    if let Some(z) = snap.depth.metres(u, v) {
+                        let p = guider_core::vision::transform(
+                            &snap.pose,
+                            snap.intrinsics.reproject(u as f64, v as f64, z),
+                        );
+                        sum.iter_mut().zip(p).for_each(|(s, q)| *s += q);
+                        n += 1;
+                    }
                 }
             }
             if n == 0 {
@@ -647,22 +659,13 @@ impl guider_core::Cue for PoolingStage {
                 continue;
             }
             let centroid = sum.map(|s| s / n as f64);
-            // Verdicts: those of the candidate object that overlaps this object most.
-            let best = candidates
+            // Verdicts: those of the candidate object that overlaps this object most (ties to
+            // the lower index).
+            let best = overlap
                 .iter()
                 .enumerate()
-                .map(|(j, c)| {
-                    (
-                        j,
-                        c.data
-                            .iter()
-                            .zip(&o.mask.data)
-                            .filter(|(a, b)| **a && **b)
-                            .count(),
-                    )
-                })
-                .filter(|&(_, ov)| ov > 0)
-                .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+                .filter(|&(_, &ov)| ov > 0)
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
                 .map(|(j, _)| j);
             let feasible = feas
                 .iter()
