@@ -111,3 +111,46 @@ fn summary_pairs_by_participant_and_tests_exactly() {
         .unwrap();
     assert_eq!(pooled.p2, rtcp.p2);
 }
+
+/// Issue 6, item 2 (the part done so far): every pipeline config under `configs/` and
+/// `configs/ablations/` replays a short trial, and GUIDER is scored on both phases with it.
+#[test]
+fn every_pipeline_config_replays_a_short_trial() {
+    let d = crate::tmp();
+    let world = guider_sim::defaults::warehouse().unwrap();
+    let task = guider_sim::defaults::task("T1").unwrap();
+    let style = guider_sim::Style::participant(5, 0).unwrap();
+    let cfg = guider_sim::SimConfig {
+        image_downscale: 2,
+        ..Default::default()
+    };
+    let t = guider_sim::simulate_with(&world, &task, &style, 5, 0, &cfg).unwrap();
+    let trial = d.path().join("P5_T1.mcap");
+    guider::record::write_trial(&t, &trial).unwrap();
+    let mut configs = vec![crate::root().join("configs/guider.toml")];
+    let mut ablations: Vec<_> = std::fs::read_dir(crate::root().join("configs/ablations"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    ablations.sort();
+    assert!(ablations.len() >= 12, "{ablations:?}");
+    configs.extend(ablations);
+    let metrics = guider::metrics::MetricsConfig::default();
+    for c in &configs {
+        let r = guider::replay::replay(&trial, Some(c))
+            .unwrap_or_else(|e| panic!("{}: {e}", c.display()));
+        let scored = guider::replay::score(&r, &metrics);
+        let guider_phases: Vec<&str> = scored
+            .iter()
+            .filter(|s| s.method == "guider" && s.metrics.is_ok())
+            .map(|s| s.phase.name())
+            .collect();
+        assert_eq!(
+            guider_phases,
+            ["navigation", "manipulation"],
+            "{}",
+            c.display()
+        );
+    }
+}
