@@ -78,6 +78,22 @@ pub fn registry() -> Result<&'static Registry, CliError> {
     Registry::global().map_err(CliError::Usage)
 }
 
+/// A progress bar on stderr for `len` trials, labelled `what` (hidden when `show` is false).
+pub fn progress_bar(len: usize, what: &str, show: bool) -> indicatif::ProgressBar {
+    let bar = if show {
+        indicatif::ProgressBar::new(len as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{bar:30}} {{pos}}/{{len}} trials"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
 /// Loads a config file, or the built-in default when `None`.
 pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
     let reg = registry()?;

@@ -99,15 +99,7 @@ pub fn evaluate(
     // Fail on a bad config before any work.
     crate::commands::load_plan(config)?;
     std::fs::create_dir_all(out.join("trials")).map_err(out_err(out))?;
-    let bar = if progress {
-        indicatif::ProgressBar::new(files.len() as u64)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("evaluate {bar:30} {pos}/{len} trials {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = crate::commands::progress_bar(files.len(), "evaluate", progress);
     let cfg = crate::metrics::MetricsConfig::default();
     let results: Vec<Result<Vec<TrialRow>, CliError>> = files
         .par_iter()
@@ -121,10 +113,8 @@ pub fn evaluate(
             let scored = score(&r, &cfg);
             let scene = r
                 .recording
-                .labels
-                .iter()
-                .find(|(_, v)| v["kind"] == "scene")
-                .map(|(_, v)| v.clone())
+                .scene()
+                .cloned()
                 .unwrap_or(serde_json::Value::Null);
             bar.inc(1);
             Ok(trial_rows(f, &scene, &scored))

@@ -165,10 +165,8 @@ pub struct Recording {
     pub end_ns: i64,
     /// The map (the first message on the map topic).
     pub map: Option<OccupancyGrid>,
-    /// Base odometry: position and velocity in the map frame.
+    /// Base odometry: position, velocity and yaw in the map frame.
     pub odom: Vec<OdomSample>,
-    /// Base yaw in the map frame at each odometry sample (rad).
-    pub odom_yaw: Vec<f64>,
     /// The TCP in the map frame.
     pub tcp: Vec<TcpSample>,
     /// When the manipulation phase starts (ns), if the recording has one.
@@ -190,11 +188,24 @@ pub struct Recording {
 impl Recording {
     /// The time of the first event named `name`.
     pub fn event(&self, name: &str) -> Option<i64> {
-        self.events
-            .iter()
-            .find(|(_, v)| v.get("event").and_then(|e| e.as_str()) == Some(name))
-            .map(|&(t, _)| t)
+        first_event(&self.events, name)
     }
+
+    /// The labels' `{"kind": "scene"}` message (the trial, its regions and objects), if any.
+    pub fn scene(&self) -> Option<&serde_json::Value> {
+        self.labels
+            .iter()
+            .find(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("scene"))
+            .map(|(_, v)| v)
+    }
+}
+
+/// The time of the first event named `name` in `events`.
+fn first_event(events: &[(i64, serde_json::Value)], name: &str) -> Option<i64> {
+    events
+        .iter()
+        .find(|(_, v)| v.get("event").and_then(|e| e.as_str()) == Some(name))
+        .map(|&(t, _)| t)
 }
 
 /// A recording that cannot be read as asked, with the file (and topic) it concerns.
@@ -381,10 +392,7 @@ fn read<T: RosMessage>(
 }
 
 fn type_of<'a>(bag: &'a BagReader, topic: &str) -> Option<&'a str> {
-    bag.topics()
-        .iter()
-        .find(|t| t.topic == topic)
-        .map(|t| t.type_name.as_str())
+    bag.topic(topic).ok().map(|t| t.type_name.as_str())
 }
 
 fn json_topic(
@@ -520,7 +528,6 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
 
     // Odometry, rotated into the map frame.
     let mut odom = Vec::new();
-    let mut odom_yaw = Vec::new();
     let mut warned_frame = false;
     for (_, m) in read::<Odometry>(&bag, path, &tp.odom, false)? {
         let t = stamp_ns(&m.header.stamp);
@@ -574,25 +581,15 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
             vy: v_map.y,
             yaw: Some(base.rotation.euler_angles().2),
         });
-        odom_yaw.push(base.rotation.euler_angles().2);
     }
     // Time order (stable for equal stamps).
-    let mut order: Vec<usize> = (0..odom.len()).collect();
-    order.sort_by_key(|&i| odom[i].t_ns);
-    let odom_sorted: Vec<OdomSample> = order.iter().map(|&i| odom[i]).collect();
-    let odom_yaw: Vec<f64> = order.iter().map(|&i| odom_yaw[i]).collect();
-    let odom = odom_sorted;
+    odom.sort_by_key(|o| o.t_ns);
 
     // Labels, cues, events.
     let labels = json_topic(&bag, path, &tp.labels)?;
     let cues = json_topic(&bag, path, &tp.cues)?;
     let events = json_topic(&bag, path, &tp.events)?;
-    let event_at = |name: &str| {
-        events
-            .iter()
-            .find(|(_, v)| v.get("event").and_then(|e| e.as_str()) == Some(name))
-            .map(|&(t, _)| t)
-    };
+    let event_at = |name: &str| first_event(&events, name);
     let first_cloud = bag
         .topics()
         .iter()
@@ -714,7 +711,6 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
         end_ns,
         map,
         odom,
-        odom_yaw,
         tcp,
         manip_start_ns,
         snapshot,

@@ -73,11 +73,7 @@ pub struct Replay {
 
 /// The regions and true objects the labels' scene message describes.
 fn scene_of(rec: &Recording) -> (Vec<Region>, Vec<(String, [f64; 3])>) {
-    let Some((_, scene)) = rec
-        .labels
-        .iter()
-        .find(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("scene"))
-    else {
+    let Some(scene) = rec.scene() else {
         return (Vec::new(), Vec::new());
     };
     let regions = scene["regions"]
@@ -261,43 +257,34 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
             });
         }
         let (nav, nav_region) = (last_nav, last_region.clone());
+        // A perception id's scoring name (the matched true object's, else the id).
+        let scoring_name = |id: &str| -> String {
+            names_by_id
+                .get(id)
+                .cloned()
+                .unwrap_or_else(|| id.to_string())
+        };
         let (mut object, mut probs) = (None, Vec::new());
         if let Some(i) = obj_stage {
             if let Output::Objects(b) = p.handle(i).output() {
                 if !b.p.is_empty() {
                     probs = vec![0.0; objects.len()];
-                    let mut best: Option<(f64, &str)> = None;
                     for (id, &pv) in b.ids.iter().zip(&b.p) {
-                        let name = names_by_id.get(id).map(String::as_str).unwrap_or(id);
-                        if let Some(k) = objects.iter().position(|o| o == name) {
+                        if let Some(k) = objects.iter().position(|o| *o == scoring_name(id)) {
                             probs[k] = pv;
                         }
-                        if best.is_none_or(|(bp, _)| pv > bp) {
-                            best = Some((pv, name));
-                        }
                     }
-                    object = best.map(|(_, n)| n.to_string());
+                    object = b.argmax().map(|i| scoring_name(&b.ids[i]));
                 }
             }
         }
         let compare: Vec<Option<String>> = compared
             .iter()
             .map(|c| match p.handle(c.stage).output() {
-                Output::Objects(b) => {
-                    let mut best: Option<(f64, &str)> = None;
-                    for (id, &pv) in b.ids.iter().zip(&b.p) {
-                        if best.is_none_or(|(bp, _)| pv > bp) {
-                            best = Some((pv, id));
-                        }
-                    }
-                    best.map(|(_, id)| match c.phase {
-                        guider_core::Phase::Navigation => id.to_string(),
-                        guider_core::Phase::Manipulation => names_by_id
-                            .get(id)
-                            .cloned()
-                            .unwrap_or_else(|| id.to_string()),
-                    })
-                }
+                Output::Objects(b) => b.argmax().map(|i| match c.phase {
+                    guider_core::Phase::Navigation => b.ids[i].clone(),
+                    guider_core::Phase::Manipulation => scoring_name(&b.ids[i]),
+                }),
                 _ => None,
             })
             .collect();

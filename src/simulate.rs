@@ -83,15 +83,7 @@ pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
     let jobs: Vec<(u32, usize)> = (1..=a.participants)
         .flat_map(|k| (0..tasks.len()).map(move |t| (k, t)))
         .collect();
-    let bar = if a.progress {
-        indicatif::ProgressBar::new(jobs.len() as u64)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("simulate {bar:30} {pos}/{len} trials {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = crate::commands::progress_bar(jobs.len(), "simulate", a.progress);
     let results: Vec<Result<String, CliError>> = jobs
         .par_iter()
         .map(|&(k, t)| {
@@ -131,11 +123,7 @@ pub fn inspect(path: &Path) -> Result<String, CliError> {
     let rec = crate::recording::read_recording(path, &crate::recording::InputSettings::default())
         .map_err(|e| CliError::Usage(e.to_string()))?;
     let secs = |t: i64| (t - rec.start_ns) as f64 * 1e-9;
-    if let Some((_, scene)) = rec
-        .labels
-        .iter()
-        .find(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("scene"))
-    {
+    if let Some(scene) = rec.scene() {
         text += &format!(
             "trial: participant {} ({}), task {}, seed {}, world {}\n",
             scene["participant"], scene["style"], scene["task"], scene["seed"], scene["world"]

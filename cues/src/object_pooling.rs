@@ -606,7 +606,10 @@ impl guider_core::Cue for PoolingStage {
             .clouds("plane")?
             .into_iter()
             .find_map(|c| c.plane);
-        let support = plane.map(|pl| support_map(snap, &pl, self.cfg.support_height));
+        // The per-pixel support map only when the rule is on.
+        let support = plane
+            .filter(|_| self.cfg.min_support > 0.0)
+            .map(|pl| support_map(snap, &pl, self.cfg.support_height));
         let candidates = crate::candidates::components(&ins.merged);
         let mut labels = vec![NO_INSTANCE; field.p.data.len()];
         for (j, c) in candidates.iter().enumerate() {

@@ -530,16 +530,7 @@ impl BeliefLayer for EefEvolutionLayer {
         let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
         if snap.is_some() && snap != self.snapshot_ns {
             if let Some(d) = ctx.inputs.detections("detections")?.first() {
-                let objects: Vec<ObjectSpec> = d
-                    .objects
-                    .iter()
-                    .map(|o| ObjectSpec {
-                        id: o.id.clone(),
-                        centroid: o.centroid,
-                        p0: o.g,
-                    })
-                    .collect();
-                self.start(&objects)?;
+                self.start(&d.object_specs())?;
                 self.snapshot_ns = snap;
             }
         }

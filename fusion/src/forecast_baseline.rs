@@ -821,15 +821,7 @@ impl guider_core::BeliefLayer for ForecastLayer {
         let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
         if snap.is_some() && snap != self.snapshot_ns {
             if let Some(d) = ctx.inputs.detections("detections")?.first() {
-                self.objects = d
-                    .objects
-                    .iter()
-                    .map(|o| ObjectSpec {
-                        id: o.id.clone(),
-                        centroid: o.centroid,
-                        p0: o.g,
-                    })
-                    .collect();
+                self.objects = d.object_specs();
                 self.snapshot_ns = snap;
                 self.history.clear();
             }

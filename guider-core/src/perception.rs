@@ -162,3 +162,18 @@ pub struct Detections {
     /// Warnings (e.g. "no plane found") that explain an empty or partial answer.
     pub warnings: Vec<String>,
 }
+
+impl Detections {
+    /// The objects as object hypotheses for a manipulation layer: c_i the centroid,
+    /// p_i(0) = g_i.
+    pub fn object_specs(&self) -> Vec<crate::ObjectSpec> {
+        self.objects
+            .iter()
+            .map(|o| crate::ObjectSpec {
+                id: o.id.clone(),
+                centroid: o.centroid,
+                p0: o.g,
+            })
+            .collect()
+    }
+}

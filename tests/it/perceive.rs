@@ -31,15 +31,20 @@ fn camera() -> Camera {
     }
 }
 
-/// Renders the scene into the files `guider perceive` reads; returns the truth centroids.
-fn write_inputs(dir: &Path, noise: &DepthNoise) -> Vec<Option<[f64; 3]>> {
-    let (s, cam) = (scene(), camera());
-    let r = render(&s, &cam, noise, 7).unwrap();
+/// Writes a rendered snapshot as the files `guider perceive` reads.
+fn save_inputs(dir: &Path, r: &guider_render::Rendered, cam: &Camera) {
     guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
     guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
     guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
         .unwrap();
     guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
+}
+
+/// Renders the scene into the files `guider perceive` reads; returns the truth centroids.
+fn write_inputs(dir: &Path, noise: &DepthNoise) -> Vec<Option<[f64; 3]>> {
+    let (s, cam) = (scene(), camera());
+    let r = render(&s, &cam, noise, 7).unwrap();
+    save_inputs(dir, &r, &cam);
     visible_centroids(&s, &cam).unwrap()
 }
 
@@ -230,11 +235,7 @@ fn a_bare_table_gives_no_object_and_says_why() {
     )]);
     let cam = camera();
     let r = render(&s, &cam, &DepthNoise::d435i(), 3).unwrap();
-    guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
-    guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
-    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
-        .unwrap();
-    guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
+    save_inputs(dir, &r, &cam);
     let out = run(dir);
     assert!(
         out.detections.objects.is_empty(),
@@ -255,11 +256,7 @@ fn five_objects_each_found_once() {
     let dir = d.path();
     let (s, cam) = guider_render::test_scenes::five_objects().unwrap();
     let r = render(&s, &cam, &DepthNoise::d435i(), 7).unwrap();
-    guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
-    guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
-    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
-        .unwrap();
-    guider::io_vision::save_pose_json(&dir.join("pose.json"), &cam.pose).unwrap();
+    save_inputs(dir, &r, &cam);
     let truth = visible_centroids(&s, &cam).unwrap();
     let out = run(dir);
     let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
