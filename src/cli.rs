@@ -1,0 +1,282 @@
+//! The `guider` command line, as a library function: the `guider` binary is `crate::cli::main()`,
+//! and a crate that brings its own plugins builds the same program with them linked:
+//!
+//! ```no_run
+//! fn main() -> std::process::ExitCode {
+//!     // my_plugins::link();   // keep the plugin crate's registrations (docs/plugins.md)
+//!     crate::cli::main()
+//! }
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use crate::commands;
+
+/// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
+#[derive(Parser)]
+#[command(name = "guider", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the built-in demo scene (navigation and end-effector phases) on the default config.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Navigation phase: the Synergy Map over a map_server map from base odometry.
+    Nav {
+        /// ROS map_server map YAML.
+        #[arg(long)]
+        map: PathBuf,
+        /// Odometry CSV with header t,x,y,vx,vy (s, m, m/s; map frame).
+        #[arg(long)]
+        odom: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Manipulation phase: end-effector probability evolution over given objects.
+    Eef {
+        /// Objects JSON: [{"id", "centroid": [x,y,z], "p0"}, ...].
+        #[arg(long)]
+        objects: PathBuf,
+        /// TCP CSV with header t,x,y,z (s, m; same frame as the objects).
+        #[arg(long)]
+        tcp: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Scene acquisition: fuse view_<k>_depth.png, view_<k>_camera.yaml, view_<k>_pose.json into one PLY.
+    Scan {
+        /// Folder holding the views.
+        #[arg(long)]
+        views: PathBuf,
+        /// Scan config: TOML with d_min, voxel, workspace, z_min, z_max (default: configs/scan.toml's paper values).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output PLY.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Manipulation perception: one RGB-D snapshot to ranked, feasibility-checked objects.
+    Perceive {
+        /// RGB image (8-bit PNG).
+        #[arg(long)]
+        rgb: PathBuf,
+        /// Depth image (16-bit PNG, millimetres, 0 = no reading).
+        #[arg(long)]
+        depth: PathBuf,
+        /// ROS camera-info YAML.
+        #[arg(long)]
+        camera: PathBuf,
+        /// Camera optical frame in the base frame: {"translation": [x, y, z], "rotation": [qx, qy, qz, qw]}.
+        #[arg(long)]
+        pose: Option<PathBuf>,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Print each perception stage's wall time to stderr.
+        #[arg(long)]
+        timings: bool,
+    },
+    /// Simulate the synthetic benchmark: every participant doing every task, one rosbag2 MCAP file each.
+    Simulate {
+        /// Output folder: P<k>_T<n>.mcap for every pair, and the world's map (map.yaml, map.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Participants 1..=N (1-5 are the five styles; further ones are seeded draws from them).
+        #[arg(long, default_value_t = 5)]
+        participants: u32,
+        /// Tasks, comma-separated: built-in names (T1 ... T5) or task TOML files.
+        #[arg(long, value_delimiter = ',', default_value = "T1,T2,T3,T4,T5")]
+        tasks: Vec<String>,
+        /// Study seed: the same seed gives byte-identical files.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A world TOML file instead of the built-in warehouse (configs/worlds/warehouse.toml).
+        #[arg(long)]
+        world: Option<PathBuf>,
+    },
+    /// Replay one recording (simulated or real) through the dual-phase pipeline: timeline, metrics, plots.
+    Replay {
+        /// The recording: one .mcap file or a rosbag2 folder.
+        trial: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml); its [input] table names the topics.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder: timeline.csv, metrics.json, belief_{start,handover,end}.png, probabilities.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Evaluate every trial of a folder: GUIDER and the baselines, metrics per phase, the paper's statistics.
+    Evaluate {
+        /// Folder of trials (*.mcap, e.g. from `guider simulate`).
+        trials: PathBuf,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder: trials.csv, summary.csv, table.md, trials/<name>/.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The whole study on built-in defaults: simulate the 25 trials (once, cached) and evaluate them.
+    Study {
+        /// Output folder: trials/ (the recordings) and evaluation/.
+        #[arg(long)]
+        out: PathBuf,
+        /// Study seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Summarise a recording (one .mcap file or a rosbag2 folder): topics, types, counts, duration, labels.
+    Inspect {
+        /// The recording.
+        file: PathBuf,
+    },
+    /// Validate a pipeline config.
+    Check {
+        /// The config file.
+        config: PathBuf,
+        /// Print the resolved pipeline and its execution order.
+        #[arg(long)]
+        print_plan: bool,
+    },
+    /// List every registered plugin with its parameters.
+    Plugins,
+}
+
+/// Parses the command line, runs the command, prints its text or a one-line error; exit code 2
+/// on any error a user can cause.
+pub fn main() -> ExitCode {
+    crate::link_plugins();
+    run(Cli::parse())
+}
+
+fn run(cli: Cli) -> ExitCode {
+    let result = match &cli.command {
+        Command::Demo { out } => commands::demo(out),
+        Command::Nav {
+            map,
+            odom,
+            config,
+            out,
+        } => commands::nav(map, odom, config.as_deref(), out).map(|s| {
+            format!(
+                "{} ticks, {} layer updates; outputs in {}\n",
+                s.ticks,
+                s.peaks.len(),
+                out.display()
+            )
+        }),
+        Command::Eef {
+            objects,
+            tcp,
+            config,
+            out,
+        } => commands::eef(objects, tcp, config.as_deref(), out).map(|s| {
+            format!(
+                "{} ticks for {} objects; outputs in {}\n",
+                s.rows.len(),
+                s.ids.len(),
+                out.display()
+            )
+        }),
+        Command::Check { config, print_plan } => commands::check(config, *print_plan),
+        Command::Scan { views, config, out } => {
+            crate::scan::scan_command(views, config.as_deref(), out)
+        }
+        Command::Perceive {
+            rgb,
+            depth,
+            camera,
+            pose,
+            config,
+            out,
+            timings,
+        } => {
+            crate::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
+                .map(|s| {
+                    let mut text = String::new();
+                    for w in &s.warnings {
+                        eprintln!("warning: {w}");
+                    }
+                    if *timings {
+                        for t in &s.stage_times {
+                            eprintln!(
+                                "timing: {:<28} {:>9.2} ms",
+                                t.name,
+                                t.total.as_secs_f64() * 1e3
+                            );
+                        }
+                    }
+                    text += &format!(
+                        "{} objects; outputs in {}\n",
+                        s.detections.objects.len(),
+                        out.display()
+                    );
+                    text
+                })
+        }
+        Command::Simulate {
+            out,
+            participants,
+            tasks,
+            seed,
+            world,
+        } => crate::simulate::simulate(&crate::simulate::SimulateArgs {
+            out,
+            participants: *participants,
+            tasks: tasks.clone(),
+            seed: *seed,
+            world: world.as_deref(),
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        }),
+        Command::Inspect { file } => crate::simulate::inspect(file),
+        Command::Evaluate {
+            trials,
+            config,
+            out,
+        } => crate::evaluate::evaluate(
+            trials,
+            config.as_deref(),
+            out,
+            std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        ),
+        Command::Study { out, seed } => crate::evaluate::study(
+            out,
+            *seed,
+            std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        ),
+        Command::Replay { trial, config, out } => {
+            crate::replay::replay_command(trial, config.as_deref(), out)
+        }
+        Command::Plugins => commands::plugins(),
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {}", e.to_string().replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}
