@@ -136,6 +136,26 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Every variant of a base config over the same trials, each paired with the base: an
+    /// ablation or sensitivity study from config files alone.
+    Ablate {
+        /// The base pipeline config.
+        #[arg(long)]
+        base: PathBuf,
+        /// Variant files (each `extends` the base and changes a few keys; `{ sweep = [...] }`
+        /// makes one variant per value).
+        #[arg(required = true)]
+        variants: Vec<PathBuf>,
+        /// Folder of trials (*.mcap, e.g. from `guider simulate`).
+        #[arg(long)]
+        trials: PathBuf,
+        /// Output folder: ablation.csv, ablation.md, ablation.png, trials.csv.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of the bootstrap intervals.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// The whole study on built-in defaults: simulate the 25 trials (once, cached) and evaluate them.
     Study {
         /// Output folder: trials/ (the recordings) and evaluation/.
@@ -259,6 +279,20 @@ fn run(cli: Cli) -> ExitCode {
             out,
             std::io::IsTerminal::is_terminal(&std::io::stderr()),
         ),
+        Command::Ablate {
+            base,
+            variants,
+            trials,
+            out,
+            seed,
+        } => crate::ablate::ablate(&crate::ablate::AblateArgs {
+            base,
+            variants,
+            trials,
+            out,
+            seed: *seed,
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        }),
         Command::Study { out, seed } => crate::evaluate::study(
             out,
             *seed,

@@ -31,7 +31,8 @@ pub struct TrialRow {
     pub correct_at_end: bool,
 }
 
-fn participant_number(p: &str) -> u64 {
+/// `P12` → 12, for ordering participants numerically.
+pub fn participant_number(p: &str) -> u64 {
     p.trim_start_matches('P').parse().unwrap_or(u64::MAX)
 }
 
@@ -57,7 +58,9 @@ pub fn trial_files(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     Ok(files)
 }
 
-fn trial_rows(path: &Path, rec_scene: &serde_json::Value, scored: &[Scored]) -> Vec<TrialRow> {
+/// The rows of one scored trial (participant and task from the labels, else from the file name
+/// `P<k>_T<n>.mcap`).
+pub fn trial_rows(path: &Path, rec_scene: &serde_json::Value, scored: &[Scored]) -> Vec<TrialRow> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -204,6 +207,35 @@ pub struct SummaryRow {
 /// Per task and pooled, per phase, per metric: GUIDER against each other method of that phase,
 /// paired by (participant, task).
 pub fn summarise(rows: &[TrialRow]) -> Vec<SummaryRow> {
+    summarise_against(rows, "guider")
+}
+
+/// The metric's values of the pairs (same participant and task) of two row sets, in `a` order.
+pub fn paired_values(a: &[&TrialRow], b: &[&TrialRow], metric: &str) -> (Vec<f64>, Vec<f64>) {
+    let val = |r: &TrialRow| {
+        if metric == "rtcp_s" {
+            r.rtcp_s
+        } else {
+            r.stability_pct
+        }
+    };
+    let mut xa = Vec::new();
+    let mut xb = Vec::new();
+    for ra in a {
+        if let Some(rb) = b
+            .iter()
+            .find(|rb| rb.participant == ra.participant && rb.task == ra.task)
+        {
+            xa.push(val(ra));
+            xb.push(val(rb));
+        }
+    }
+    (xa, xb)
+}
+
+/// Like [`summarise`] with `method_a` in GUIDER's place: every other method of a phase is
+/// compared with it.
+pub fn summarise_against(rows: &[TrialRow], method_a: &str) -> Vec<SummaryRow> {
     let mut tasks: Vec<String> = rows.iter().map(|r| r.task.clone()).collect();
     tasks.sort();
     tasks.dedup();
@@ -220,33 +252,16 @@ pub fn summarise(rows: &[TrialRow]) -> Vec<SummaryRow> {
             };
             let mut others: Vec<String> = rows
                 .iter()
-                .filter(|r| r.phase == phase && r.method != "guider")
+                .filter(|r| r.phase == phase && r.method != method_a)
                 .map(|r| r.method.clone())
                 .collect();
             others.sort();
             others.dedup();
-            let a_rows = of("guider");
+            let a_rows = of(method_a);
             for other in &others {
                 let b_rows = of(other);
                 for metric in ["rtcp_s", "stability_pct"] {
-                    let val = |r: &TrialRow| {
-                        if metric == "rtcp_s" {
-                            r.rtcp_s
-                        } else {
-                            r.stability_pct
-                        }
-                    };
-                    let mut a = Vec::new();
-                    let mut b = Vec::new();
-                    for ra in &a_rows {
-                        if let Some(rb) = b_rows
-                            .iter()
-                            .find(|rb| rb.participant == ra.participant && rb.task == ra.task)
-                        {
-                            a.push(val(ra));
-                            b.push(val(rb));
-                        }
-                    }
+                    let (a, b) = paired_values(&a_rows, &b_rows, metric);
                     if a.is_empty() {
                         continue;
                     }
@@ -260,7 +275,7 @@ pub fn summarise(rows: &[TrialRow]) -> Vec<SummaryRow> {
                         task: task.clone(),
                         phase,
                         metric,
-                        method_a: "guider".into(),
+                        method_a: method_a.into(),
                         method_b: other.clone(),
                         a: ma,
                         b: mb,

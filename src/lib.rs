@@ -4,6 +4,7 @@
 //! built-in demo scene and the stage commands. The framework is `guider-core`; the plugins are
 //! `guider-cues` and `guider-fusion`.
 
+pub mod ablate;
 pub mod cli;
 pub mod commands;
 pub mod demo;

@@ -1391,3 +1391,116 @@ mod tests {
         assert!(err.to_string().contains("no/such/dir/p.png"), "{err}");
     }
 }
+
+/// One panel of [`ablation_png`]: per variant, `[estimate, lower, upper]` of the median paired
+/// difference (variant − base), or `None` when the variant has no pair there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    /// Panel title (metric and unit).
+    pub title: String,
+    /// One entry per variant, in the order of the names.
+    pub rows: Vec<Option<[f64; 3]>>,
+}
+
+const ABLATION_PANEL_W: u32 = 620;
+const ABLATION_ROW_H: u32 = 26;
+const ABLATION_NAME_W: u32 = 300;
+
+/// A forest plot of an ablation: a panel per (phase, metric) in a 2 × 2 grid, a row per variant
+/// with the median paired difference to the base (dot) and its bootstrap interval (bar); the
+/// dashed line is "no change". Rows without pairs stay empty.
+pub fn ablation_png(path: &Path, names: &[String], panels: &[Panel]) -> Result<(), PlotError> {
+    ensure_font(path)?;
+    let rows = names.len().max(1) as u32;
+    let panel_h = TITLE_H + X_LABEL_H + rows * ABLATION_ROW_H + 10;
+    let cols = 2u32;
+    let grid_rows = (panels.len() as u32).div_ceil(cols).max(1);
+    let (w, h) = (cols * ABLATION_PANEL_W, grid_rows * panel_h);
+    let mut buf = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        let areas = root.split_evenly((grid_rows as usize, cols as usize));
+        for (area, panel) in areas.iter().zip(panels) {
+            draw_forest(area, names, panel).map_err(|e| draw_err(path, e))?;
+        }
+        root.present().map_err(|e| draw_err(path, e))?;
+    }
+    write_png(path, &buf, (w, h))
+}
+
+fn draw_forest<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    names: &[String],
+    panel: &Panel,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let n = names.len().max(1);
+    let finite: Vec<f64> = panel
+        .rows
+        .iter()
+        .flatten()
+        .flat_map(|r| r.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    let lo = finite.iter().copied().fold(0.0f64, f64::min);
+    let hi = finite.iter().copied().fold(0.0f64, f64::max);
+    let pad = ((hi - lo) * 0.08).max(0.5);
+    let (x0, x1) = (lo - pad, hi + pad);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, font(18))
+        .margin(8)
+        .x_label_area_size(X_LABEL_H - 10)
+        .y_label_area_size(ABLATION_NAME_W - 80)
+        .build_cartesian_2d(x0..x1, -0.5f64..(n as f64 - 0.5))
+        .map_err(e)?;
+    let label = |v: &f64| -> String {
+        let k = v.round();
+        if (v - k).abs() > 1e-6 || k < 0.0 {
+            return String::new();
+        }
+        // Row 0 at the top.
+        let i = n - 1 - k as usize;
+        names.get(i).map(|s| s.chars().take(34).collect()).unwrap_or_default()
+    };
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .x_labels(8)
+        .y_labels(n * 2 + 1)
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&label)
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .label_style(font(13))
+        .axis_desc_style(font(14))
+        .x_desc("variant − base (median paired difference, 95 % bootstrap CI)")
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(0.0, -0.5), (0.0, n as f64 - 0.5)],
+            6,
+            4,
+            RGBColor(90, 90, 90).stroke_width(1),
+        ))
+        .map_err(e)?;
+    for (i, r) in panel.rows.iter().enumerate() {
+        let Some([est, l, u]) = *r else {
+            continue;
+        };
+        let y = (n - 1 - i) as f64;
+        let colour = RGBColor(31, 119, 180);
+        if l.is_finite() && u.is_finite() {
+            chart
+                .draw_series(LineSeries::new([(l, y), (u, y)], colour.stroke_width(3)))
+                .map_err(e)?;
+        }
+        if est.is_finite() {
+            chart
+                .draw_series([Circle::new((est, y), 5, colour.filled())])
+                .map_err(e)?;
+        }
+    }
+    Ok(())
+}

@@ -51,8 +51,8 @@ pub struct TimelineRow {
 /// What one replay produced.
 #[derive(Debug, Clone)]
 pub struct Replay {
-    /// The recording as read.
-    pub recording: Recording,
+    /// The recording as read (shared: an ablation replays one recording with many plans).
+    pub recording: Arc<Recording>,
     /// Scoring names of the perceived objects (matched true name, or the perception id).
     pub objects: Vec<String>,
     /// Perception id → scoring name.
@@ -161,8 +161,66 @@ fn truth_at(rec: &Recording, t: i64) -> (Option<String>, Option<String>) {
 /// Replays one recording with a plan.
 pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
     let plan = load_plan(config)?;
-    let input = InputSettings::from_plan(&plan)?;
+    let rec = read_trial(trial, &plan)?;
+    replay_plan(&rec, plan, trial)
+}
+
+/// Reads a trial the way `plan`'s `[input]` section says.
+pub fn read_trial(trial: &Path, plan: &guider_core::Plan) -> Result<Arc<Recording>, CliError> {
+    let input = InputSettings::from_plan(plan)?;
     let rec = read_recording(trial, &input).map_err(|e| CliError::Usage(e.to_string()))?;
+    Ok(Arc::new(rec))
+}
+
+/// The recording's odometry, TCP and snapshot streams.
+fn streams_of(rec: &Recording, trial: &Path) -> Result<Streams, CliError> {
+    let snapshots: Vec<_> = rec.snapshot.iter().cloned().map(Arc::new).collect();
+    Streams::new(rec.odom.clone(), rec.tcp.clone())
+        .and_then(|s| s.with_snapshots(snapshots))
+        .map_err(|m| CliError::Usage(format!("{}: {m}", trial.display())))
+}
+
+/// Runs only the object-list stage of `plan` (`readout.detections`) and its upstream over a
+/// recording, and returns its answer at each of its firings: what
+/// [`guider_core::Plan::replace_with_recorded`] hands to plans that share this perception.
+pub fn record_detections(
+    rec: &Recording,
+    mut plan: guider_core::Plan,
+    trial: &Path,
+) -> Result<Vec<guider_core::perception::Detections>, CliError> {
+    let Some(det) = plan.detections else {
+        return Ok(Vec::new());
+    };
+    plan.retain_upstream_of(&[det]);
+    let det = plan.detections.unwrap_or(det);
+    let map_ctx = rec
+        .map
+        .clone()
+        .map(|g| MapContext::new(g, plan.map.object_max_extent));
+    let streams = streams_of(rec, trial)?;
+    let mut pipeline = Pipeline::new(plan);
+    pipeline
+        .setup(map_ctx.as_ref(), None)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    let mut out = Vec::new();
+    pipeline.run(&streams, |r, p| -> Result<(), CliError> {
+        if r.fired[det] {
+            if let Output::Detections(d) = p.handle(det).output() {
+                out.push(d.clone());
+            }
+        }
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Replays a recording already read (from `trial`, named in messages) with a plan.
+pub fn replay_plan(
+    rec: &Arc<Recording>,
+    plan: guider_core::Plan,
+    trial: &Path,
+) -> Result<Replay, CliError> {
+    let rec = Arc::clone(rec);
     let mut warnings = rec.warnings.clone();
     let area = plan.area.ok_or_else(|| {
         CliError::Usage(format!(
@@ -184,10 +242,7 @@ pub fn replay(trial: &Path, config: Option<&Path>) -> Result<Replay, CliError> {
     } else {
         plan.regions.clone()
     };
-    let snapshots: Vec<_> = rec.snapshot.iter().cloned().map(Arc::new).collect();
-    let streams = Streams::new(rec.odom.clone(), rec.tcp.clone())
-        .and_then(|s| s.with_snapshots(snapshots))
-        .map_err(|m| CliError::Usage(format!("{}: {m}", trial.display())))?;
+    let streams = streams_of(&rec, trial)?;
     let mut pipeline = Pipeline::new(plan);
     pipeline.set_regions(regions.clone());
     pipeline

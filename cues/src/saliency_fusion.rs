@@ -2,6 +2,10 @@
 //! §"2D Saliency Fusion"): `P(u, v) = 0` if neither mask is active, 0.6 when exactly one is, and
 //! 0.9 when both agree, with a depth buffer (z-buffer) of the salient pixels stored alongside P.
 //!
+//! For ablations, `sources` makes the fusion use one cue alone: `"saliency"` treats F as empty
+//! (P = 0.6 on B), `"instances"` treats B as empty (P = 0.6 on F). Everything else downstream is
+//! unchanged (the feasibility checks still judge the components of F: docs/paper-notes.md P33).
+//!
 //! The z-buffer holds the depth in metres of every pixel with `P > 0` and a depth reading, and 0
 //! everywhere else (not salient, or no reading): 0 means "no depth", as in the depth images
 //! (and `guider_core::perception::PixelField::zbuffer`).
@@ -18,6 +22,21 @@ pub struct SaliencyFusionConfig {
     pub p_one: f64,
     /// P where both B and F are active; unit 1; default 0.9; range (0, 1], ≥ `p_one`.
     pub p_both: f64,
+    /// Which masks the fusion uses; default `"both"` (the paper); `"saliency"` or `"instances"`
+    /// for the single-cue ablations.
+    pub sources: Sources,
+}
+
+/// Which of B and F the fusion uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sources {
+    /// B and F (the paper).
+    Both,
+    /// B only: F is treated as empty.
+    Saliency,
+    /// F only: B is treated as empty.
+    Instances,
 }
 
 impl Default for SaliencyFusionConfig {
@@ -25,6 +44,7 @@ impl Default for SaliencyFusionConfig {
         Self {
             p_one: 0.6,
             p_both: 0.9,
+            sources: Sources::Both,
         }
     }
 }
@@ -64,6 +84,14 @@ pub const PARAMS: &[ParamSpec] = &[
         default: "0.9",
         range: "(0, 1], >= p_one",
         doc: "fused saliency where B and F agree",
+    },
+    ParamSpec {
+        key: "sources",
+        symbol: "-",
+        unit: "-",
+        default: "\"both\"",
+        range: "\"both\", \"saliency\" (F treated as empty), \"instances\" (B treated as empty)",
+        doc: "which masks the fusion uses (single-cue ablations)",
     },
 ];
 
@@ -119,11 +147,16 @@ pub fn fuse(
     check("F", (f.width, f.height), f.data.len())?;
     check("depth", (depth.width, depth.height), depth.mm.len())?;
     let (one, both) = (cfg.p_one as f32, cfg.p_both as f32);
+    let (use_b, use_f) = match cfg.sources {
+        Sources::Both => (true, true),
+        Sources::Saliency => (true, false),
+        Sources::Instances => (false, true),
+    };
     let p: Vec<f32> = b
         .data
         .iter()
         .zip(&f.data)
-        .map(|(&bb, &ff)| match (bb, ff) {
+        .map(|(&bb, &ff)| match (bb && use_b, ff && use_f) {
             (true, true) => both,
             (false, false) => 0.0,
             _ => one,
@@ -244,9 +277,30 @@ mod tests {
         let cfg = SaliencyFusionConfig {
             p_one: 0.5,
             p_both: 1.0,
+            ..Default::default()
         };
         let out = fuse(&b, &f, &depth, &cfg).unwrap();
         assert_eq!(out.p.data, vec![1.0, 0.5, 0.5, 0.0, 1.0, 0.5]);
+        // One cue alone: P = p_one where it is active, whatever the other says.
+        let only = |sources| SaliencyFusionConfig {
+            sources,
+            ..Default::default()
+        };
+        let out = fuse(&b, &f, &depth, &only(Sources::Saliency)).unwrap();
+        assert_eq!(out.p.data, vec![0.6, 0.6, 0.0, 0.0, 0.6, 0.0]);
+        assert_eq!(out.z.data, vec![0.8, 1.2, 0.0, 0.0, 0.0, 0.0]);
+        let out = fuse(&b, &f, &depth, &only(Sources::Instances)).unwrap();
+        assert_eq!(out.p.data, vec![0.6, 0.0, 0.6, 0.0, 0.6, 0.6]);
+        let t: toml::Table = toml::from_str("sources = \"saliency\"").unwrap();
+        let c: SaliencyFusionConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!(c.sources, Sources::Saliency);
+        let t: toml::Table = toml::from_str("sources = \"neither\"").unwrap();
+        assert_eq!(
+            guider_core::params::parse::<SaliencyFusionConfig>(&t)
+                .unwrap_err()
+                .key,
+            "sources"
+        );
     }
 
     #[test]

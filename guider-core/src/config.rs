@@ -206,6 +206,44 @@ impl Plan {
         }
     }
 
+    /// A fresh copy of the plan: every stage built anew from its resolved parameters, so that it
+    /// starts from its initial state (a plan's stages keep their state between runs). Fails for
+    /// a stage the program replaced (see [`Plan::replace_with_recorded`]).
+    pub fn fresh(&self) -> Result<Plan, ConfigError> {
+        let mut stages = Vec::with_capacity(self.stages.len());
+        for s in &self.stages {
+            let stage = (s.spec.build)(&s.params).map_err(|e| ConfigError::Key {
+                at: Location {
+                    file: self.source.clone(),
+                    line: 0,
+                },
+                key: format!("stages.{}", s.name),
+                msg: e.to_string(),
+            })?;
+            stages.push(PlannedStage {
+                name: s.name.clone(),
+                spec: s.spec,
+                trigger: s.trigger,
+                inputs: s.inputs.clone(),
+                params: s.params.clone(),
+                stage,
+            });
+        }
+        Ok(Plan {
+            source: self.source.clone(),
+            dt_ns: self.dt_ns,
+            map: self.map,
+            events: self.events.clone(),
+            stages,
+            area: self.area,
+            objects: self.objects,
+            detections: self.detections,
+            regions: self.regions.clone(),
+            input: self.input.clone(),
+            compare: self.compare.clone(),
+        })
+    }
+
     /// The index of a stage by name.
     pub fn stage_index(&self, name: &str) -> Option<usize> {
         self.stages.iter().position(|s| s.name == name)
@@ -330,6 +368,65 @@ pub fn load_config_str(text: &str, path: &Path, registry: &Registry) -> Result<P
     plan(path, loaded, registry)
 }
 
+/// One variant of an ablation: its name and its plan.
+pub struct Variant {
+    /// The file's stem, then for a swept file `:key=value` per swept key (`,`-separated), e.g.
+    /// `r-syn:stages.synergy.r_syn=0.2`.
+    pub name: String,
+    /// The resolved plan.
+    pub plan: Plan,
+}
+
+/// Loads a variant file for an ablation: a key written `key = { sweep = [v1, v2, ...] }` expands
+/// into one variant per value, several swept keys into their cartesian product (the first swept
+/// key in the file varying slowest). A key whose value is a list sweeps over lists of lists
+/// (`horizons = { sweep = [[30.0], [10.0, 30.0]] }`). A file without sweeps is one variant.
+pub fn load_variants(path: &Path, registry: &Registry) -> Result<Vec<Variant>, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        file: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    let parsed = parse_file(&text, path)?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let n: usize = parsed.sweeps.iter().map(|s| s.values.len()).product();
+    if n > 10_000 {
+        return Err(ConfigError::Key {
+            at: parsed.sweeps[0].at.clone(),
+            key: parsed.sweeps[0].key.clone(),
+            msg: format!("the sweeps of this file expand into {n} variants; at most 10 000"),
+        });
+    }
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut table = parsed.table.clone();
+        let mut rest = k;
+        let mut parts = Vec::new();
+        // Mixed radix, the last swept key varying fastest.
+        let mut picks = vec![0; parsed.sweeps.len()];
+        for (i, s) in parsed.sweeps.iter().enumerate().rev() {
+            picks[i] = rest % s.values.len();
+            rest /= s.values.len();
+        }
+        for (s, &j) in parsed.sweeps.iter().zip(&picks) {
+            let v = s.values[j].clone();
+            parts.push(format!("{}={}", s.key, v));
+            set_dotted(&mut table, &s.key, v);
+        }
+        let loaded = resolve_extends(table, parsed.origins.clone(), path, &mut Vec::new())?;
+        let plan = plan(path, loaded, registry)?;
+        let name = if parts.is_empty() {
+            stem.clone()
+        } else {
+            format!("{stem}:{}", parts.join(","))
+        };
+        out.push(Variant { name, plan });
+    }
+    Ok(out)
+}
+
 fn line_of(text: &str, offset: usize) -> usize {
     text.as_bytes()[..offset.min(text.len())]
         .iter()
@@ -347,6 +444,36 @@ fn load_chain(path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded, ConfigErr
 }
 
 fn load_text(text: &str, path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded, ConfigError> {
+    let parsed = parse_file(text, path)?;
+    if let Some(s) = parsed.sweeps.first() {
+        return Err(ConfigError::Key {
+            at: s.at.clone(),
+            key: s.key.clone(),
+            msg: "a `{ sweep = [...] }` is expanded by `guider ablate` only (in the variant file it is given); write one value here".into(),
+        });
+    }
+    resolve_extends(parsed.table, parsed.origins, path, stack)
+}
+
+/// A swept key of a variant file: `key = { sweep = [v1, v2, ...] }`.
+#[derive(Debug, Clone)]
+struct Sweep {
+    /// Dotted key (`stages.synergy.r_syn`).
+    key: String,
+    /// Where it is written.
+    at: Location,
+    /// The values, in file order.
+    values: Vec<toml::Value>,
+}
+
+/// One file as parsed: its own table (before `extends`), the position of every key, its sweeps.
+struct Parsed {
+    table: toml::Table,
+    origins: Origins,
+    sweeps: Vec<Sweep>,
+}
+
+fn parse_file(text: &str, path: &Path) -> Result<Parsed, ConfigError> {
     let at = |offset: usize| Location {
         file: path.to_path_buf(),
         line: line_of(text, offset),
@@ -355,13 +482,98 @@ fn load_text(text: &str, path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded
         at: at(e.span().map_or(0, |s| s.start)),
         msg: e.message().to_string(),
     })?;
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+    let table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
         at: at(e.span().map_or(0, |s| s.start)),
         msg: e.message().to_string(),
     })?;
     let mut origins = Origins::new();
     index_origins(doc.get_ref(), "", &at, &mut origins);
+    let mut sweeps = Vec::new();
+    find_sweeps(&table, "", &origins, path, &mut sweeps)?;
+    // File order, so that variant names follow the file.
+    sweeps.sort_by_key(|s| s.at.line);
+    Ok(Parsed {
+        table,
+        origins,
+        sweeps,
+    })
+}
 
+/// Collects every `{ sweep = [...] }` value of a table, rejecting malformed ones.
+fn find_sweeps(
+    t: &toml::Table,
+    prefix: &str,
+    origins: &Origins,
+    path: &Path,
+    out: &mut Vec<Sweep>,
+) -> Result<(), ConfigError> {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let toml::Value::Table(inner) = v else {
+            continue;
+        };
+        let at = || {
+            origins.get(&key).cloned().unwrap_or(Location {
+                file: path.to_path_buf(),
+                line: 0,
+            })
+        };
+        match inner.get("sweep") {
+            None => find_sweeps(inner, &key, origins, path, out)?,
+            Some(values) => {
+                let err = |msg: &str| ConfigError::Key {
+                    at: at(),
+                    key: format!("{key}.sweep"),
+                    msg: msg.into(),
+                };
+                if inner.len() != 1 {
+                    return Err(err("a swept key holds only `sweep = [values]`"));
+                }
+                let toml::Value::Array(values) = values else {
+                    return Err(err("expected an array of the values to sweep"));
+                };
+                if values.is_empty() {
+                    return Err(err("expected at least one value to sweep"));
+                }
+                out.push(Sweep {
+                    key: key.clone(),
+                    at: at(),
+                    values: values.clone(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Sets a dotted key of a table (every part but the last names an existing table).
+fn set_dotted(t: &mut toml::Table, key: &str, v: toml::Value) {
+    match key.split_once('.') {
+        None => {
+            t.insert(key.to_string(), v);
+        }
+        Some((head, rest)) => {
+            if let Some(toml::Value::Table(inner)) = t.get_mut(head) {
+                set_dotted(inner, rest, v);
+            }
+        }
+    }
+}
+
+fn resolve_extends(
+    mut table: toml::Table,
+    mut origins: Origins,
+    path: &Path,
+    stack: &mut Vec<PathBuf>,
+) -> Result<Loaded, ConfigError> {
+    let at = |_: usize| Location {
+        file: path.to_path_buf(),
+        line: 0,
+    };
     let Some(ext) = table.remove("extends") else {
         return Ok(Loaded { table, origins });
     };
@@ -395,6 +607,7 @@ fn load_text(text: &str, path: &Path, stack: &mut Vec<PathBuf>) -> Result<Loaded
     stack.push(canon);
     let mut base = load_chain(&base_path, stack)?;
     stack.pop();
+    drop_swapped_plugin_keys(&mut base, &table);
     merge(&mut base.table, table);
     origins.remove("extends");
     base.origins.extend(origins);
@@ -416,6 +629,39 @@ fn index_origins(
         out.insert(path.clone(), at(k.span().start));
         if let toml::de::DeValue::Table(inner) = v.get_ref() {
             index_origins(inner, &path, at, out);
+        }
+    }
+}
+
+/// A stage whose `kind` a file changes is another plugin: the base's plugin keys (everything but
+/// `trigger`, `inputs` and `enabled`) would not fit it, so they are dropped before the merge.
+fn drop_swapped_plugin_keys(base: &mut Loaded, over: &toml::Table) {
+    let (Some(toml::Value::Table(over_st)), Some(toml::Value::Table(base_st))) =
+        (over.get("stages"), base.table.get_mut("stages"))
+    else {
+        return;
+    };
+    for (name, v) in over_st {
+        let (Some(toml::Value::Table(o)), Some(toml::Value::Table(b))) = (Some(v), base_st.get_mut(name))
+        else {
+            continue;
+        };
+        let (Some(ok), Some(bk)) = (o.get("kind"), b.get("kind")) else {
+            continue;
+        };
+        if ok == bk {
+            continue;
+        }
+        let plugin_keys: Vec<String> = b
+            .keys()
+            .filter(|k| !["trigger", "inputs", "enabled"].contains(&k.as_str()))
+            .cloned()
+            .collect();
+        for k in plugin_keys {
+            b.remove(&k);
+            let dotted = format!("stages.{name}.{k}");
+            base.origins
+                .retain(|o, _| o != &dotted && !o.starts_with(&format!("{dotted}.")));
         }
     }
 }
@@ -552,10 +798,10 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     };
     let mut top = loaded.table;
     for k in top.keys() {
-        if !["scheduler", "map", "events", "stages", "readout", "input"].contains(&k.as_str()) {
+        if !["scheduler", "map", "events", "stages", "readout", "input", "defaults"].contains(&k.as_str()) {
             return Err(cx.err(
                 k.clone(),
-                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `stages`, `readout`, `input`",
+                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `defaults`, `stages`, `readout`, `input`",
             ));
         }
     }
@@ -709,6 +955,19 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         }
         events.push(EventDef { name, kind });
     }
+
+    // Defaults: a value for every stage whose plugin takes the key and does not set it.
+    let defaults = match top.remove("defaults") {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => {
+            return Err(cx.err(
+                "defaults",
+                format!("expected a table of parameter = value, found {}", v.type_str()),
+            ))
+        }
+    };
+    let mut defaults_used: BTreeSet<String> = BTreeSet::new();
 
     // Stages: parse the framework keys, build the plugin, collect wiring by name.
     let stage_table = match top.remove("stages") {
@@ -877,7 +1136,36 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 }
             }
         }
-        let stage = (spec.build)(&t).map_err(|e| cx.param(&key, e))?;
+        for p in spec.params {
+            let Some(v) = defaults.get(p.key) else {
+                continue;
+            };
+            defaults_used.insert(p.key.to_string());
+            if t.contains_key(p.key) {
+                continue;
+            }
+            let mut v = v.clone();
+            if let (true, toml::Value::String(s)) = (p.unit == "path", &mut v) {
+                if !s.is_empty() && Path::new(s.as_str()).is_relative() {
+                    let origin = cx.at(&format!("defaults.{}", p.key)).file;
+                    *s = origin
+                        .parent()
+                        .unwrap_or(Path::new(""))
+                        .join(s.as_str())
+                        .to_string_lossy()
+                        .into_owned();
+                }
+            }
+            t.insert(p.key.to_string(), v);
+        }
+        let stage = (spec.build)(&t).map_err(|e| {
+            // A value that came from `[defaults]` is reported there.
+            if !e.key.is_empty() && defaults.contains_key(&e.key) && cx.origins.get(&format!("{key}.{}", e.key)).is_none() {
+                cx.param("defaults", e)
+            } else {
+                cx.param(&key, e)
+            }
+        })?;
         pending.insert(
             name.clone(),
             Pending {
@@ -889,6 +1177,13 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 stage,
             },
         );
+    }
+
+    if let Some(k) = defaults.keys().find(|k| !defaults_used.contains(*k)) {
+        return Err(cx.err(
+            format!("defaults.{k}"),
+            "no enabled stage's plugin takes this parameter (see `guider plugins`)",
+        ));
     }
 
     // Wiring checks.

@@ -1,0 +1,467 @@
+//! `guider ablate --base BASE.toml VARIANT.toml... --trials DIR --out DIR` (issue 6, items 1, 3
+//! and 7): every variant of a base config over the same trials, each variant's GUIDER paired with
+//! the base's per trial.
+//!
+//! A variant is a config file that `extends` the base and changes a few keys or disables a stage;
+//! a key written `{ sweep = [...] }` makes one variant per value ([`guider_core::load_variants`]).
+//!
+//! # Work shared between variants
+//!
+//! * Each trial is read once per distinct `[input]` section (usually once).
+//! * Perception runs once per trial for each distinct perception: the signature of the object-list
+//!   stage ([`guider_core::Plan::signature`]: plugins, parameters, triggers and wiring of it and
+//!   everything upstream). Every variant with that signature takes the recorded object lists
+//!   ([`guider_core::Plan::replace_with_recorded`]) instead of recomputing them.
+//! * Only the readouts (area and object intent) and their upstream run: the compared baselines
+//!   of `[readout.compare]` do not enter an ablation.
+//!
+//! Jobs run in parallel (rayon) and are collected in a fixed order; the bootstrap intervals are
+//! seeded from `--seed` and the row's names, so every output is identical for any thread count.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use guider_core::perception::Detections;
+use guider_core::Plan;
+use rayon::prelude::*;
+
+use crate::commands::{out_err, registry, CliError};
+use crate::evaluate::{paired_values, participant_number, summarise_against, trial_rows, TrialRow};
+use crate::recording::Recording;
+use crate::recording::read_recording;
+use crate::replay::{record_detections, replay_plan, score};
+use crate::stats::{bootstrap_median_difference, BootstrapConfig};
+
+/// The arguments of `guider ablate`.
+#[derive(Debug, Clone)]
+pub struct AblateArgs<'a> {
+    /// The base config.
+    pub base: &'a Path,
+    /// The variant files.
+    pub variants: &'a [PathBuf],
+    /// The folder of `*.mcap` trials.
+    pub trials: &'a Path,
+    /// The output folder.
+    pub out: &'a Path,
+    /// Seed of the bootstrap intervals.
+    pub seed: u64,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// One row of `ablation.csv`: a summary row of a variant against the base, with the bootstrap
+/// interval of the median paired difference (variant − base).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AblationRow {
+    /// The variant's name.
+    pub variant: String,
+    /// The summary row (method_a `guider` = the variant's, method_b `base` = the base's).
+    pub summary: crate::evaluate::SummaryRow,
+    /// The 95 % bootstrap interval of median(variant − base), when there are pairs.
+    pub ci: Option<crate::stats::BootstrapInterval>,
+}
+
+/// The name the base's GUIDER has in the results.
+pub const BASE: &str = "base";
+
+struct Arm {
+    name: String,
+    /// The plan as loaded; each job builds a fresh copy (stages are `Send`, not `Sync`).
+    plan: std::sync::Mutex<Plan>,
+    /// How its trials are read.
+    input: crate::recording::InputSettings,
+    /// `[input]` as text: which reading of the trials it needs.
+    input_key: String,
+    /// The object-list stage's signature, when the plan perceives.
+    perception_key: Option<String>,
+}
+
+fn arm(name: String, mut plan: Plan) -> Result<Arm, CliError> {
+    if plan.area.is_none() {
+        return Err(CliError::Usage(format!(
+            "{}: key `readout.area`: missing; an ablation needs the area intent",
+            plan.source.display()
+        )));
+    }
+    plan.compare.clear();
+    let roots = plan.readout_stages();
+    plan.retain_upstream_of(&roots);
+    Ok(Arm {
+        input: crate::recording::InputSettings::from_plan(&plan)?,
+        input_key: toml::Value::Table(plan.input.table.clone()).to_string(),
+        perception_key: plan.detections.map(|i| plan.signature(i)),
+        name,
+        plan: std::sync::Mutex::new(plan),
+    })
+}
+
+/// A fresh copy of an arm's plan for one job.
+fn fresh(a: &Arm) -> Result<Plan, CliError> {
+    let plan = a
+        .plan
+        .lock()
+        .map_err(|_| CliError::Run("a worker failed while holding a plan".into()))?;
+    Ok(plan.fresh()?)
+}
+
+/// A deterministic 64-bit hash of a text (FNV-1a), to derive per-row seeds.
+fn fnv1a(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Runs the ablation; writes `out/ablation.csv`, `out/ablation.md`, `out/ablation.png` and
+/// `out/trials.csv` (every arm's per-trial metrics). Returns the Markdown table.
+pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
+    let files = crate::evaluate::trial_files(args.trials)?;
+    let reg = registry()?;
+    // Every config is loaded (and so checked) before any work.
+    let mut arms = vec![arm(
+        BASE.into(),
+        guider_core::load_config(args.base, reg)?,
+    )?];
+    if args.variants.is_empty() {
+        return Err(CliError::Usage(
+            "no variant file given: expected `guider ablate --base BASE.toml VARIANT.toml...`"
+                .into(),
+        ));
+    }
+    for v in args.variants {
+        for var in guider_core::load_variants(v, reg)? {
+            if arms.iter().any(|a| a.name == var.name) {
+                return Err(CliError::Usage(format!(
+                    "{}: variant name `{}` is used twice (variants are named after their file's stem)",
+                    v.display(),
+                    var.name
+                )));
+            }
+            arms.push(arm(var.name, var.plan)?);
+        }
+    }
+    std::fs::create_dir_all(args.out).map_err(out_err(args.out))?;
+
+    // 1. Read each trial once per distinct `[input]`.
+    let mut inputs: BTreeMap<&str, usize> = BTreeMap::new();
+    for (k, a) in arms.iter().enumerate() {
+        inputs.entry(a.input_key.as_str()).or_insert(k);
+    }
+    let reads: Vec<(usize, usize)> = inputs
+        .values()
+        .flat_map(|&k| (0..files.len()).map(move |t| (k, t)))
+        .collect();
+    // 2. Perception once per trial for each distinct perception.
+    let mut perceptions: BTreeMap<&str, usize> = BTreeMap::new();
+    for (k, a) in arms.iter().enumerate() {
+        if let Some(p) = &a.perception_key {
+            perceptions.entry(p.as_str()).or_insert(k);
+        }
+    }
+    let percepts: Vec<(usize, usize)> = perceptions
+        .values()
+        .flat_map(|&k| (0..files.len()).map(move |t| (k, t)))
+        .collect();
+    let jobs: Vec<(usize, usize)> = (0..arms.len())
+        .flat_map(|k| (0..files.len()).map(move |t| (k, t)))
+        .collect();
+    let bar = crate::commands::progress_bar(
+        reads.len() + percepts.len() + jobs.len(),
+        "ablate",
+        args.progress,
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "ablate {bar:30} {pos}/{len} (reads, perceptions, replays) {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+
+    let recordings: Vec<Arc<Recording>> = reads
+        .par_iter()
+        .map(|&(k, t)| {
+            let r = read_recording(&files[t], &arms[k].input)
+                .map(Arc::new)
+                .map_err(|e| CliError::Usage(e.to_string()));
+            bar.inc(1);
+            r
+        })
+        .collect::<Result<_, _>>()?;
+    let recording_of = |k: usize, t: usize| -> &Arc<Recording> {
+        let r = inputs
+            .keys()
+            .position(|key| *key == arms[k].input_key)
+            .expect("every arm's input was read");
+        &recordings[r * files.len() + t]
+    };
+
+    let recorded: Vec<Vec<Detections>> = percepts
+        .par_iter()
+        .map(|&(k, t)| {
+            let plan = fresh(&arms[k])?;
+            let d = record_detections(recording_of(k, t), plan, &files[t]);
+            bar.inc(1);
+            d
+        })
+        .collect::<Result<_, _>>()?;
+    let recorded_of = |k: usize, t: usize| -> Option<&Vec<Detections>> {
+        let key = arms[k].perception_key.as_deref()?;
+        let p = perceptions.keys().position(|x| *x == key)?;
+        recorded.get(p * files.len() + t)
+    };
+
+    // 3. Every arm over every trial.
+    let cfg = crate::metrics::MetricsConfig::default();
+    let rows: Vec<Vec<TrialRow>> = jobs
+        .par_iter()
+        .map(|&(k, t)| -> Result<Vec<TrialRow>, CliError> {
+            let mut plan = fresh(&arms[k])?;
+            if let (Some(det), Some(d)) = (plan.detections, recorded_of(k, t)) {
+                plan.replace_with_recorded(det, d.clone())
+                    .map_err(CliError::Run)?;
+            }
+            let r = replay_plan(recording_of(k, t), plan, &files[t])?;
+            let scene = r
+                .recording
+                .scene()
+                .cloned()
+                .unwrap_or(serde_json::Value::Null);
+            let scored: Vec<_> = score(&r, &cfg)
+                .into_iter()
+                .filter(|s| s.method == "guider")
+                .collect();
+            bar.inc(1);
+            let mut rows = trial_rows(&files[t], &scene, &scored);
+            for row in &mut rows {
+                row.method = arms[k].name.clone();
+            }
+            Ok(rows)
+        })
+        .collect::<Result<_, _>>()?;
+    bar.finish_and_clear();
+
+    let mut per_arm: Vec<Vec<TrialRow>> = vec![Vec::new(); arms.len()];
+    for (&(k, _), r) in jobs.iter().zip(rows) {
+        per_arm[k].extend(r);
+    }
+    for rows in &mut per_arm {
+        rows.sort_by(|a, b| {
+            participant_number(&a.participant)
+                .cmp(&participant_number(&b.participant))
+                .then(a.participant.cmp(&b.participant))
+                .then(a.task.cmp(&b.task))
+                .then(a.phase.cmp(b.phase))
+        });
+    }
+
+    // 4. Per-trial rows of every arm.
+    let mut csv = String::from("variant,participant,task,phase,rtcp_s,stability_pct,correct_at_end\n");
+    for rows in &per_arm {
+        for r in rows {
+            csv += &format!(
+                "{},{},{},{},{},{},{}\n",
+                r.method, r.participant, r.task, r.phase, r.rtcp_s, r.stability_pct, r.correct_at_end
+            );
+        }
+    }
+    let f = args.out.join("trials.csv");
+    std::fs::write(&f, csv).map_err(out_err(&f))?;
+
+    // 5. Each variant against the base.
+    let boot = BootstrapConfig::default();
+    let mut table = Vec::new();
+    for (k, a) in arms.iter().enumerate().skip(1) {
+        let mut rows: Vec<TrialRow> = per_arm[k]
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.method = "guider".into();
+                r
+            })
+            .collect();
+        rows.extend(per_arm[0].iter().cloned().map(|mut r| {
+            r.method = BASE.into();
+            r
+        }));
+        for s in summarise_against(&rows, "guider") {
+            let of = |m: &str| -> Vec<&TrialRow> {
+                rows.iter()
+                    .filter(|r| {
+                        r.phase == s.phase
+                            && r.method == m
+                            && (s.task == "pooled" || r.task == s.task)
+                    })
+                    .collect()
+            };
+            let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric);
+            let seed = args.seed
+                ^ fnv1a(&format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric));
+            let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();
+            table.push(AblationRow {
+                variant: a.name.clone(),
+                summary: s,
+                ci,
+            });
+        }
+    }
+    let mut csv = String::from(
+        "variant,task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs,ci_lo,ci_hi\n",
+    );
+    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    for r in &table {
+        let s = &r.summary;
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            csv_name(&r.variant),
+            s.task,
+            s.phase,
+            s.metric,
+            s.method_a,
+            s.method_b,
+            s.a.median,
+            s.a.mad,
+            s.b.median,
+            s.b.mad,
+            s.n,
+            opt(s.p2),
+            opt(s.p1),
+            opt(s.r_bs),
+            opt(r.ci.map(|c| c.lower)),
+            opt(r.ci.map(|c| c.upper)),
+        );
+    }
+    let f = args.out.join("ablation.csv");
+    std::fs::write(&f, csv).map_err(out_err(&f))?;
+    let names: Vec<String> = arms.iter().skip(1).map(|a| a.name.clone()).collect();
+    let md = ablation_md(&table, &names, &per_arm, files.len());
+    let f = args.out.join("ablation.md");
+    std::fs::write(&f, &md).map_err(out_err(&f))?;
+    let bars = plot_bars(&table, &names);
+    let f = args.out.join("ablation.png");
+    crate::plot::ablation_png(&f, &names, &bars).map_err(|e| CliError::Run(e.to_string()))?;
+    Ok(md)
+}
+
+/// A variant name as one CSV field (sweeps of lists hold commas).
+fn csv_name(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The pooled row of a variant, phase and metric.
+fn pooled<'a>(
+    table: &'a [AblationRow],
+    variant: &str,
+    phase: &str,
+    metric: &str,
+) -> Option<&'a AblationRow> {
+    table.iter().find(|r| {
+        r.variant == variant
+            && r.summary.task == "pooled"
+            && r.summary.phase == phase
+            && r.summary.metric == metric
+    })
+}
+
+/// The four panels of the plot: (phase, metric, title).
+const PANELS: [(&str, &str, &str); 4] = [
+    ("navigation", "stability_pct", "Navigation stability (pp)"),
+    ("navigation", "rtcp_s", "Navigation RTCP (s)"),
+    ("manipulation", "stability_pct", "Manipulation stability (pp)"),
+    ("manipulation", "rtcp_s", "Manipulation RTCP (s)"),
+];
+
+fn plot_bars(table: &[AblationRow], names: &[String]) -> Vec<crate::plot::Panel> {
+    PANELS
+        .iter()
+        .map(|&(phase, metric, title)| crate::plot::Panel {
+            title: title.into(),
+            rows: names
+                .iter()
+                .map(|n| {
+                    pooled(table, n, phase, metric).map(|r| {
+                        let c = r.ci.unwrap_or(crate::stats::BootstrapInterval {
+                            estimate: f64::NAN,
+                            lower: f64::NAN,
+                            upper: f64::NAN,
+                        });
+                        [c.estimate, c.lower, c.upper]
+                    })
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+fn ablation_md(
+    table: &[AblationRow],
+    names: &[String],
+    per_arm: &[Vec<TrialRow>],
+    trials: usize,
+) -> String {
+    let mut s = format!(
+        "# Ablation against the base config\n\n{trials} trials. Pooled over tasks: the variant's median ± MAD, then Δ = the median paired difference (variant − base) with its 95 % bootstrap interval, and the exact paired Wilcoxon p₂ (two-tailed). RTCP in s (higher is earlier), stability in %. Per-task rows are in `ablation.csv`. With n pairs the smallest possible p₂ is 2/2ⁿ (n = 5: 0.0625): simulate 20 or more participants before reading significance into a row.\n\n"
+    );
+    let base_of = |phase: &str, metric: &str| {
+        names
+            .iter()
+            .find_map(|n| pooled(table, n, phase, metric))
+            .map(|r| format!("{:.1} ± {:.1}", r.summary.b.median, r.summary.b.mad))
+            .unwrap_or_else(|| "–".into())
+    };
+    for (phase, title) in [("navigation", "Navigation"), ("manipulation", "Manipulation")] {
+        s += &format!(
+            "## {title}\n\nBase: RTCP {}, stability {}, correct at the end {}.\n\n| variant | n | RTCP | Δ RTCP [95 % CI] | p₂ | stability | Δ stability [95 % CI] | p₂ | correct at end |\n|---|---|---|---|---|---|---|---|---|\n",
+            base_of(phase, "rtcp_s"),
+            base_of(phase, "stability_pct"),
+            correct(&per_arm[0], phase)
+        );
+        for (k, n) in names.iter().enumerate() {
+            let cell = |metric: &str| -> (String, String, String, usize) {
+                match pooled(table, n, phase, metric) {
+                    None => ("–".into(), "–".into(), "–".into(), 0),
+                    Some(r) => (
+                        format!("{:.1} ± {:.1}", r.summary.a.median, r.summary.a.mad),
+                        r.ci
+                            .map(|c| {
+                                format!("{:+.1} [{:+.1}, {:+.1}]", c.estimate, c.lower, c.upper)
+                            })
+                            .unwrap_or_else(|| "–".into()),
+                        r.summary
+                            .p2
+                            .map(|p| format!("{p:.3}"))
+                            .unwrap_or_else(|| "–".into()),
+                        r.summary.n,
+                    ),
+                }
+            };
+            let (rt, st) = (cell("rtcp_s"), cell("stability_pct"));
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                n.replace('|', "\\|"),
+                rt.3.max(st.3),
+                rt.0,
+                rt.1,
+                rt.2,
+                st.0,
+                st.1,
+                st.2,
+                correct(&per_arm[k + 1], phase)
+            );
+        }
+        s += "\n";
+    }
+    s
+}
+
+fn correct(rows: &[TrialRow], phase: &str) -> String {
+    let all: Vec<&TrialRow> = rows.iter().filter(|r| r.phase == phase).collect();
+    format!(
+        "{}/{}",
+        all.iter().filter(|r| r.correct_at_end).count(),
+        all.len()
+    )
+}
