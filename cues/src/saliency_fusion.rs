@@ -351,7 +351,7 @@ mod tests {
         assert_eq!((p.p_one, p.p_both), (0.5, 0.9));
         assert_eq!(
             PARAMS.iter().map(|p| p.key).collect::<Vec<_>>(),
-            ["p_one", "p_both"]
+            ["p_one", "p_both", "sources"]
         );
     }
 }
