@@ -28,8 +28,8 @@ use rayon::prelude::*;
 
 use crate::commands::{out_err, registry, CliError};
 use crate::evaluate::{paired_values, participant_number, summarise_against, trial_rows, TrialRow};
-use crate::recording::Recording;
 use crate::recording::read_recording;
+use crate::recording::Recording;
 use crate::replay::{record_detections, replay_plan, score};
 use crate::stats::{bootstrap_median_difference, BootstrapConfig};
 
@@ -118,10 +118,7 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     let files = crate::evaluate::trial_files(args.trials)?;
     let reg = registry()?;
     // Every config is loaded (and so checked) before any work.
-    let mut arms = vec![arm(
-        BASE.into(),
-        guider_core::load_config(args.base, reg)?,
-    )?];
+    let mut arms = vec![arm(BASE.into(), guider_core::load_config(args.base, reg)?)?];
     if args.variants.is_empty() {
         return Err(CliError::Usage(
             "no variant file given: expected `guider ablate --base BASE.toml VARIANT.toml...`"
@@ -255,12 +252,19 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     }
 
     // 4. Per-trial rows of every arm.
-    let mut csv = String::from("variant,participant,task,phase,rtcp_s,stability_pct,correct_at_end\n");
+    let mut csv =
+        String::from("variant,participant,task,phase,rtcp_s,stability_pct,correct_at_end\n");
     for rows in &per_arm {
         for r in rows {
             csv += &format!(
                 "{},{},{},{},{},{},{}\n",
-                r.method, r.participant, r.task, r.phase, r.rtcp_s, r.stability_pct, r.correct_at_end
+                r.method,
+                r.participant,
+                r.task,
+                r.phase,
+                r.rtcp_s,
+                r.stability_pct,
+                r.correct_at_end
             );
         }
     }
@@ -294,8 +298,8 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
                     .collect()
             };
             let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric);
-            let seed = args.seed
-                ^ fnv1a(&format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric));
+            let seed =
+                args.seed ^ fnv1a(&format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric));
             let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();
             table.push(AblationRow {
                 variant: a.name.clone(),
@@ -333,7 +337,13 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     let f = args.out.join("ablation.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
     let names: Vec<String> = arms.iter().skip(1).map(|a| a.name.clone()).collect();
-    let md = ablation_md(&table, &names, &per_arm, files.len());
+    let mut md = ablation_md(&table, &names, &per_arm, files.len());
+    md += &format!(
+        "Work shared: each trial read {} time(s); perception run once per trial for each of {} distinct perception(s) over {} configs.\n",
+        inputs.len(),
+        perceptions.len(),
+        arms.len()
+    );
     let f = args.out.join("ablation.md");
     std::fs::write(&f, &md).map_err(out_err(&f))?;
     let bars = plot_bars(&table, &names);
@@ -370,7 +380,11 @@ fn pooled<'a>(
 const PANELS: [(&str, &str, &str); 4] = [
     ("navigation", "stability_pct", "Navigation stability (pp)"),
     ("navigation", "rtcp_s", "Navigation RTCP (s)"),
-    ("manipulation", "stability_pct", "Manipulation stability (pp)"),
+    (
+        "manipulation",
+        "stability_pct",
+        "Manipulation stability (pp)",
+    ),
     ("manipulation", "rtcp_s", "Manipulation RTCP (s)"),
 ];
 
@@ -412,7 +426,10 @@ fn ablation_md(
             .map(|r| format!("{:.1} ± {:.1}", r.summary.b.median, r.summary.b.mad))
             .unwrap_or_else(|| "–".into())
     };
-    for (phase, title) in [("navigation", "Navigation"), ("manipulation", "Manipulation")] {
+    for (phase, title) in [
+        ("navigation", "Navigation"),
+        ("manipulation", "Manipulation"),
+    ] {
         s += &format!(
             "## {title}\n\nBase: RTCP {}, stability {}, correct at the end {}.\n\n| variant | n | RTCP | Δ RTCP [95 % CI] | p₂ | stability | Δ stability [95 % CI] | p₂ | correct at end |\n|---|---|---|---|---|---|---|---|---|\n",
             base_of(phase, "rtcp_s"),
@@ -425,11 +442,10 @@ fn ablation_md(
                     None => ("–".into(), "–".into(), "–".into(), 0),
                     Some(r) => (
                         format!("{:.1} ± {:.1}", r.summary.a.median, r.summary.a.mad),
-                        r.ci
-                            .map(|c| {
-                                format!("{:+.1} [{:+.1}, {:+.1}]", c.estimate, c.lower, c.upper)
-                            })
-                            .unwrap_or_else(|| "–".into()),
+                        r.ci.map(|c| {
+                            format!("{:+.1} [{:+.1}, {:+.1}]", c.estimate, c.lower, c.upper)
+                        })
+                        .unwrap_or_else(|| "–".into()),
                         r.summary
                             .p2
                             .map(|p| format!("{p:.3}"))

@@ -11,8 +11,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
 use crate::commands;
+use clap::{Parser, Subcommand};
 
 /// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
 #[derive(Parser)]
@@ -230,30 +230,28 @@ fn run(cli: Cli) -> ExitCode {
             config,
             out,
             timings,
-        } => {
-            crate::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
-                .map(|s| {
-                    let mut text = String::new();
-                    for w in &s.warnings {
-                        eprintln!("warning: {w}");
+        } => crate::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
+            .map(|s| {
+                let mut text = String::new();
+                for w in &s.warnings {
+                    eprintln!("warning: {w}");
+                }
+                if *timings {
+                    for t in &s.stage_times {
+                        eprintln!(
+                            "timing: {:<28} {:>9.2} ms",
+                            t.name,
+                            t.total.as_secs_f64() * 1e3
+                        );
                     }
-                    if *timings {
-                        for t in &s.stage_times {
-                            eprintln!(
-                                "timing: {:<28} {:>9.2} ms",
-                                t.name,
-                                t.total.as_secs_f64() * 1e3
-                            );
-                        }
-                    }
-                    text += &format!(
-                        "{} objects; outputs in {}\n",
-                        s.detections.objects.len(),
-                        out.display()
-                    );
-                    text
-                })
-        }
+                }
+                text += &format!(
+                    "{} objects; outputs in {}\n",
+                    s.detections.objects.len(),
+                    out.display()
+                );
+                text
+            }),
         Command::Simulate {
             out,
             participants,

@@ -1461,7 +1461,10 @@ fn draw_forest<DB: DrawingBackend>(
         }
         // Row 0 at the top.
         let i = n - 1 - k as usize;
-        names.get(i).map(|s| s.chars().take(34).collect()).unwrap_or_default()
+        names
+            .get(i)
+            .map(|s| s.chars().take(34).collect())
+            .unwrap_or_default()
     };
     chart
         .configure_mesh()

@@ -642,7 +642,8 @@ fn drop_swapped_plugin_keys(base: &mut Loaded, over: &toml::Table) {
         return;
     };
     for (name, v) in over_st {
-        let (Some(toml::Value::Table(o)), Some(toml::Value::Table(b))) = (Some(v), base_st.get_mut(name))
+        let (Some(toml::Value::Table(o)), Some(toml::Value::Table(b))) =
+            (Some(v), base_st.get_mut(name))
         else {
             continue;
         };
@@ -664,6 +665,32 @@ fn drop_swapped_plugin_keys(base: &mut Loaded, over: &toml::Table) {
                 .retain(|o, _| o != &dotted && !o.starts_with(&format!("{dotted}.")));
         }
     }
+}
+
+/// A relative path parameter resolved against the folder of the file that set it, `..` and `.`
+/// removed lexically (so that one file reached through different `extends` paths is one string:
+/// the perception signature compares them).
+fn resolve_path(origin: &Path, rel: &Path) -> String {
+    let joined = origin.parent().unwrap_or(Path::new("")).join(rel);
+    let mut out = PathBuf::new();
+    for c in joined.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                // `..` after a normal component removes it; otherwise it is kept.
+                if matches!(
+                    out.components().next_back(),
+                    Some(std::path::Component::Normal(_))
+                ) {
+                    out.pop();
+                } else {
+                    out.push("..");
+                }
+            }
+            c => out.push(c),
+        }
+    }
+    out.to_string_lossy().into_owned()
 }
 
 /// Merges `over` into `base`: tables key by key, everything else (arrays included) replaced whole.
@@ -798,7 +825,17 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     };
     let mut top = loaded.table;
     for k in top.keys() {
-        if !["scheduler", "map", "events", "stages", "readout", "input", "defaults"].contains(&k.as_str()) {
+        if ![
+            "scheduler",
+            "map",
+            "events",
+            "stages",
+            "readout",
+            "input",
+            "defaults",
+        ]
+        .contains(&k.as_str())
+        {
             return Err(cx.err(
                 k.clone(),
                 "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `defaults`, `stages`, `readout`, `input`",
@@ -963,7 +1000,10 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         Some(v) => {
             return Err(cx.err(
                 "defaults",
-                format!("expected a table of parameter = value, found {}", v.type_str()),
+                format!(
+                    "expected a table of parameter = value, found {}",
+                    v.type_str()
+                ),
             ))
         }
     };
@@ -1127,12 +1167,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 // An empty path keeps its meaning ("use the built-in"); only real paths resolve.
                 if !s.is_empty() && rel.is_relative() {
                     let origin = cx.at(&format!("{key}.{}", p.key)).file;
-                    *s = origin
-                        .parent()
-                        .unwrap_or(Path::new(""))
-                        .join(rel)
-                        .to_string_lossy()
-                        .into_owned();
+                    *s = resolve_path(&origin, rel);
                 }
             }
         }
@@ -1148,19 +1183,17 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             if let (true, toml::Value::String(s)) = (p.unit == "path", &mut v) {
                 if !s.is_empty() && Path::new(s.as_str()).is_relative() {
                     let origin = cx.at(&format!("defaults.{}", p.key)).file;
-                    *s = origin
-                        .parent()
-                        .unwrap_or(Path::new(""))
-                        .join(s.as_str())
-                        .to_string_lossy()
-                        .into_owned();
+                    *s = resolve_path(&origin, Path::new(s.as_str()));
                 }
             }
             t.insert(p.key.to_string(), v);
         }
         let stage = (spec.build)(&t).map_err(|e| {
             // A value that came from `[defaults]` is reported there.
-            if !e.key.is_empty() && defaults.contains_key(&e.key) && cx.origins.get(&format!("{key}.{}", e.key)).is_none() {
+            if !e.key.is_empty()
+                && defaults.contains_key(&e.key)
+                && cx.origins.get(&format!("{key}.{}", e.key)).is_none()
+            {
                 cx.param("defaults", e)
             } else {
                 cx.param(&key, e)

@@ -27,7 +27,9 @@ pub mod schedule;
 pub mod vision;
 
 pub use belief::{GridBelief, Kinematics, ObjectBelief, Output, Peak, PortKind, SparseField};
-pub use config::{load_config, load_config_str, load_variants, Compared, Phase, Plan, Section, Variant};
+pub use config::{
+    load_config, load_config_str, load_variants, Compared, Phase, Plan, Section, Variant,
+};
 pub use error::{ConfigError, Location, ParamError, RunError, StageError};
 pub use grid::{CellClass, GridGeometry, MapContext, OccupancyGrid};
 pub use observation::{ObjectSpec, Observations, OdomSample, Streams, TcpSample};

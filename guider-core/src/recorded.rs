@@ -59,32 +59,43 @@ impl Cue for RecordedDetections {
 
 impl Plan {
     /// Everything the output of stage `i` depends on besides the observations, as canonical
-    /// text: the tick Δt, and for the stage and each stage upstream of it the plugin, the
-    /// trigger, the parameters as resolved and the wiring. Equal signatures, equal outputs.
+    /// text: the tick Δt, then, for the stage and each stage upstream of it in execution order,
+    /// its name, plugin, trigger, parameters as resolved and wiring (by stage name). Equal
+    /// signatures, equal outputs.
     pub fn signature(&self, i: usize) -> String {
-        let mut out = format!("dt_ns={};", self.dt_ns);
-        self.write_signature(i, &mut out);
-        out
-    }
-
-    fn write_signature(&self, i: usize, out: &mut String) {
-        let s = &self.stages[i];
-        let ev = &self.events[s.trigger];
-        out.push_str(&format!(
-            "{{{}|{}={:?}|{}",
-            s.spec.name,
-            ev.name,
-            ev.kind,
-            toml::Value::Table(s.params.clone())
-        ));
-        for (port, from) in &s.inputs {
-            out.push_str(&format!("|{port}:["));
-            for &j in from {
-                self.write_signature(j, out);
+        let mut up = vec![false; self.stages.len()];
+        let mut stack = vec![i];
+        while let Some(j) = stack.pop() {
+            if j < up.len() && !up[j] {
+                up[j] = true;
+                stack.extend(
+                    self.stages[j]
+                        .inputs
+                        .iter()
+                        .flat_map(|(_, f)| f.iter().copied()),
+                );
             }
-            out.push(']');
         }
-        out.push('}');
+        let mut out = format!("dt_ns={}", self.dt_ns);
+        for (j, s) in self.stages.iter().enumerate().filter(|(j, _)| up[*j]) {
+            let ev = &self.events[s.trigger];
+            out.push_str(&format!(
+                "\n{}: {} on {}={:?} {}",
+                s.name,
+                s.spec.name,
+                ev.name,
+                ev.kind,
+                toml::Value::Table(s.params.clone())
+            ));
+            for (port, from) in &s.inputs {
+                let names: Vec<&str> = from.iter().map(|&k| self.stages[k].name.as_str()).collect();
+                out.push_str(&format!(" {port}={names:?}"));
+            }
+            if j == i {
+                out.push_str(" (output)");
+            }
+        }
+        out
     }
 
     /// The stages a run reads: the readouts (area, objects, detections) and compared methods.

@@ -38,6 +38,11 @@ fn every_shipped_config_loads() {
                 .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         } else if f.file_name().is_some_and(|n| n == "scan.toml") {
             guider::scan::load_scan_config(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        } else if f.parent().is_some_and(|p| p.ends_with("sweeps")) {
+            // Sweep files are variant files: each expands into several plans.
+            let v = guider_core::load_variants(&f, guider::commands::registry().unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(v.len() >= 2, "{}", f.display());
         } else if let Err(e) = load_plan(Some(&f)) {
             panic!("{}: {e}", f.display());
         }

@@ -112,8 +112,8 @@ fn summary_pairs_by_participant_and_tests_exactly() {
     assert_eq!(pooled.p2, rtcp.p2);
 }
 
-/// Issue 6, item 2 (the part done so far): every pipeline config under `configs/` and
-/// `configs/ablations/` replays a short trial, and GUIDER is scored on both phases with it.
+/// Issue 6, item 2: every pipeline config under `configs/`, `configs/ablations/` and (every
+/// variant of) `configs/sweeps/` replays a short trial, and GUIDER is scored on both phases.
 #[test]
 fn every_pipeline_config_replays_a_short_trial() {
     let d = crate::tmp();
@@ -137,20 +137,34 @@ fn every_pipeline_config_replays_a_short_trial() {
     assert!(ablations.len() >= 12, "{ablations:?}");
     configs.extend(ablations);
     let metrics = guider::metrics::MetricsConfig::default();
+    // Sweep files: every variant they expand into.
+    let mut plans = Vec::new();
     for c in &configs {
-        let r = guider::replay::replay(&trial, Some(c))
-            .unwrap_or_else(|e| panic!("{}: {e}", c.display()));
+        plans.push((
+            c.display().to_string(),
+            guider::commands::load_plan(Some(c)).unwrap_or_else(|e| panic!("{}: {e}", c.display())),
+        ));
+    }
+    let mut sweeps: Vec<_> = std::fs::read_dir(crate::root().join("configs/sweeps"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    sweeps.sort();
+    for s in &sweeps {
+        for v in guider_core::load_variants(s, guider::commands::registry().unwrap()).unwrap() {
+            plans.push((v.name, v.plan));
+        }
+    }
+    let rec = guider::replay::read_trial(&trial, &plans[0].1).unwrap();
+    for (c, plan) in plans {
+        let r =
+            guider::replay::replay_plan(&rec, plan, &trial).unwrap_or_else(|e| panic!("{c}: {e}"));
         let scored = guider::replay::score(&r, &metrics);
         let guider_phases: Vec<&str> = scored
             .iter()
             .filter(|s| s.method == "guider" && s.metrics.is_ok())
             .map(|s| s.phase.name())
             .collect();
-        assert_eq!(
-            guider_phases,
-            ["navigation", "manipulation"],
-            "{}",
-            c.display()
-        );
+        assert_eq!(guider_phases, ["navigation", "manipulation"], "{c}");
     }
 }

@@ -1,5 +1,6 @@
 //! guider's integration tests: one binary, a module per topic.
 
+mod ablate;
 mod cli;
 mod config_fuzz;
 mod configs;
@@ -13,6 +14,7 @@ mod perceive;
 mod recording;
 mod registry;
 mod scheduler;
+mod variants;
 
 /// A fresh temporary folder.
 pub fn tmp() -> tempfile::TempDir {
