@@ -6,6 +6,7 @@ mod configs;
 mod determinism;
 mod docs;
 mod evaluate;
+mod external_plugin;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;
