@@ -26,7 +26,7 @@ fn an_unreferenced_plugin_crate_is_not_linked_and_its_kind_is_unknown() {
         Err(e) => e.to_string(),
     };
     assert!(
-        e.contains("min-width.toml:5") && e.contains("`stages.min_width.kind`"),
+        e.contains("min-width.toml:9") && e.contains("`stages.min_width.kind`"),
         "{e}"
     );
     assert!(
