@@ -46,7 +46,7 @@ use serde::Deserialize;
 use crate::min_area_rect::{convex_hull, mask_hull, PixelPoints};
 use crate::morph_feasibility::erode_disk;
 use crate::tool::{
-    precheck, CheckError, FeasibilityCheck, GraspRect, ObjectView, PixelBounds, Tool, Verdict,
+    precheck_jaw, CheckError, FeasibilityCheck, GraspRect, ObjectView, PixelBounds, Tool, Verdict,
 };
 
 /// Over which pixels Cov_extra is measured.
@@ -248,10 +248,10 @@ pub fn adv_check_with_eroded(
     evaluate(obj, tool, cfg, b, eroded)
 }
 
-/// [`precheck`] plus the scale guard: a tool footprint much larger than the image cannot lie on
+/// [`precheck_jaw`] plus the scale guard: a tool footprint much larger than the image cannot lie on
 /// the object; refuse rather than rasterise rectangles millions of pixels long.
 fn precheck_scale(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckError> {
-    let b = precheck(obj, tool)?;
+    let b = precheck_jaw(obj, tool)?;
     let size_px = tool.finger_thickness.max(tool.clearance) / obj.gamma;
     if size_px > 2.0 * obj.mask.width.max(obj.mask.height) as f64 {
         return Err(CheckError::ScaleOutOfRange {

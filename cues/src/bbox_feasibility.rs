@@ -10,7 +10,7 @@ use guider_core::{ParamError, ParamSpec};
 use serde::Deserialize;
 
 use crate::min_area_rect::{min_area_rect_of_mask, PixelPoints, RotatedRect};
-use crate::tool::{precheck, FeasibilityCheck, ObjectView, Tool, Verdict};
+use crate::tool::{precheck_jaw, FeasibilityCheck, ObjectView, Tool, Verdict};
 
 /// Parameters of the `bbox` check.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -68,7 +68,7 @@ pub fn bbox_check(obj: &ObjectView, tool: &Tool, cfg: &BboxConfig) -> BboxResult
         short_side_m: f64::NAN,
         long_side_m: f64::NAN,
     };
-    if let Err(e) = precheck(obj, tool) {
+    if let Err(e) = precheck_jaw(obj, tool) {
         return failed(e);
     }
     let Some(rect) = min_area_rect_of_mask(obj.mask, cfg.pixel_points) else {

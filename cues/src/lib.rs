@@ -27,6 +27,7 @@ pub mod prompted_segmentation;
 pub mod saliency_fusion;
 pub mod saliency_spectral;
 pub mod scan_fusion;
+pub mod suction_feasibility;
 pub mod tcp_kinematics;
 pub mod tool;
 pub mod voxel_grid;

@@ -18,7 +18,7 @@ use guider_core::vision::Mask;
 use guider_core::{ParamError, ParamSpec};
 use serde::Deserialize;
 
-use crate::tool::{precheck, FeasibilityCheck, ObjectView, PixelBounds, Tool, Verdict};
+use crate::tool::{precheck_jaw, FeasibilityCheck, ObjectView, PixelBounds, Tool, Verdict};
 
 /// Parameters of the `morph` check.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -183,7 +183,7 @@ pub struct MorphResult {
 
 /// Runs the `morph` check on one object.
 pub fn morph_check(obj: &ObjectView, tool: &Tool, cfg: &MorphConfig) -> MorphResult {
-    let b = match precheck(obj, tool) {
+    let b = match precheck_jaw(obj, tool) {
         Ok(b) => b,
         Err(e) => {
             let verdict = Verdict::unchecked(obj.mask, e);

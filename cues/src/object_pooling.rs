@@ -670,8 +670,11 @@ impl guider_core::Cue for PoolingStage {
                 .filter(|&(_, &ov)| ov > 0)
                 .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
                 .map(|(j, _)| j);
+            // A check that does not apply to the tool judged nothing: no entry, rather than
+            // "infeasible".
             let feasible = feas
                 .iter()
+                .filter(|f| crate::feasibility_stage::applied(f))
                 .map(|f| {
                     (
                         f.check.clone(),

@@ -1,11 +1,15 @@
 //! The tool table and the grasp-feasibility contract (paper §"Logical Constraints and Tool
 //! Affordances").
 //!
-//! A [`Tool`] is read from a TOML tool file (`configs/tools/<name>.toml`): jaw opening 2r, finger
-//! thickness w_f, clearance and the names of the feasibility checks that apply to it. A feasibility
-//! check ([`FeasibilityCheck`]) receives one object ([`ObjectView`]: its mask, the depth image, the
-//! intrinsics and the metric scale γ) and the tool, and returns a [`Verdict`]: feasible or not, the
-//! object's mask when feasible (the paper stores feasible objects' masks in M_bbox, M_morph,
+//! A [`Tool`] is read from a TOML tool file (`configs/tools/<name>.toml`): its name, the names of
+//! the feasibility checks that apply to it, and the keys those checks read. The parallel-jaw keys
+//! of the paper (jaw opening 2r, finger thickness w_f, clearance) sit at the top level and are
+//! required when a jaw check ([`JAW_CHECKS`]: `bbox`, `morph`, `adv`) is listed; any other check
+//! reads its own sub-table, named after the check (`[suction]` for the suction cup), through
+//! [`Tool::check_params`], so a new tool needs no change here. A feasibility check
+//! ([`FeasibilityCheck`]) receives one object ([`ObjectView`]: its mask, the depth image, the
+//! intrinsics and the metric scale γ) and the tool, and returns a [`Verdict`]: feasible or not,
+//! the object's mask when feasible (the paper stores feasible objects' masks in M_bbox, M_morph,
 //! M_adv-obj) and, for the advanced check, the feasible grasp rectangles.
 //!
 //! The metric scale is `γ = Z_obj / f_x` (m/px) with Z_obj the median valid depth over the mask
@@ -14,32 +18,57 @@
 //! Pixel geometry shared by the checks: pixel (u, v) is the unit square centred on (u, v)
 //! (x right, y down, as OpenCV); hulls and rectangles use pixel centres.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use guider_core::vision::{DepthImage, Intrinsics, Mask};
 use guider_core::{params, ParamError, ParamSpec, Range};
+use serde::de::DeserializeOwned;
 use serde::Deserialize;
 
-/// A tool (end effector) as the feasibility checks see it. All keys of a tool file are required:
-/// a tool file describes hardware, so a forgotten key must not silently become the 2F-85's value.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The checks that read the parallel-jaw keys (`jaw_opening`, `finger_thickness`, `clearance`):
+/// a tool listing any of them must state all three.
+pub const JAW_CHECKS: &[&str] = &["bbox", "morph", "adv"];
+
+/// A tool (end effector) as the feasibility checks see it. A tool file states every key its
+/// checks read, with no defaults: it describes hardware, so a forgotten key must not silently
+/// become the 2F-85's value.
+///
+/// Equality treats two unstated (NaN) jaw keys as equal.
+#[derive(Debug, Clone)]
 pub struct Tool {
     /// Tool name (letters, digits, `_`, `-`, `.`); e.g. `"robotiq_2f85"`.
     pub name: String,
-    /// 2r: maximum jaw opening; m; 2F-85: 0.085; range (0, inf).
+    /// 2r: maximum jaw opening; m; 2F-85: 0.085; range (0, inf). NaN when the tool file does not
+    /// state it, which only a tool listing no jaw check ([`JAW_CHECKS`]) may do.
     pub jaw_opening: f64,
     /// w_f: finger thickness (the grasp rectangle's height); m; 2F-85: 0.00825; range (0, inf).
+    /// NaN when not stated, as `jaw_opening`.
     pub finger_thickness: f64,
     /// Clearance added to the grasp rectangle's length for the clearance rectangle; m;
-    /// 2F-85: 0.002; range [0, inf).
+    /// 2F-85: 0.002; range [0, inf). NaN when not stated, as `jaw_opening`.
     pub clearance: f64,
     /// Names of the feasibility checks that apply to this tool (e.g. `["bbox", "morph", "adv"]`);
     /// unique, non-empty names; the list may be empty (no check applies).
     pub checks: Vec<String>,
+    /// The per-check sub-tables of the tool file (`[suction]`, …), by check name; each names a
+    /// check listed in `checks`. Read them with [`Tool::check_params`].
+    pub check_tables: BTreeMap<String, toml::Table>,
 }
 
-/// The keys of a tool file.
+impl PartialEq for Tool {
+    fn eq(&self, o: &Self) -> bool {
+        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+        self.name == o.name
+            && same(self.jaw_opening, o.jaw_opening)
+            && same(self.finger_thickness, o.finger_thickness)
+            && same(self.clearance, o.clearance)
+            && self.checks == o.checks
+            && self.check_tables == o.check_tables
+    }
+}
+
+/// The top-level keys of a tool file (the per-check sub-tables are the checks' own).
 pub const PARAMS: &[ParamSpec] = &[
     ParamSpec {
         key: "name",
@@ -54,7 +83,7 @@ pub const PARAMS: &[ParamSpec] = &[
         symbol: "2r",
         unit: "m",
         default: "0.085",
-        range: "(0, inf)",
+        range: "(0, inf); required when bbox, morph or adv is listed",
         doc: "maximum jaw opening of the parallel-jaw gripper",
     },
     ParamSpec {
@@ -62,7 +91,7 @@ pub const PARAMS: &[ParamSpec] = &[
         symbol: "w_f",
         unit: "m",
         default: "0.00825",
-        range: "(0, inf)",
+        range: "(0, inf); required when bbox, morph or adv is listed",
         doc: "finger thickness: height of the grasp rectangles",
     },
     ParamSpec {
@@ -70,7 +99,7 @@ pub const PARAMS: &[ParamSpec] = &[
         symbol: "-",
         unit: "m",
         default: "0.002",
-        range: "[0, inf)",
+        range: "[0, inf); required when bbox, morph or adv is listed",
         doc: "extra length of the clearance rectangle (free space for the last jaw travel)",
     },
     ParamSpec {
@@ -92,6 +121,7 @@ impl Default for Tool {
             finger_thickness: 0.00825,
             clearance: 0.002,
             checks: vec!["bbox".into(), "morph".into(), "adv".into()],
+            check_tables: BTreeMap::new(),
         }
     }
 }
@@ -126,8 +156,41 @@ pub enum ToolError {
     },
 }
 
+/// The top-level scalar keys of a tool file, as written (a jaw key may be left out).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ToolKeys {
+    name: String,
+    jaw_opening: Option<f64>,
+    finger_thickness: Option<f64>,
+    clearance: Option<f64>,
+    checks: Vec<String>,
+}
+
+/// The message of a missing tool key.
+const MISSING: &str = "missing key (tool files state every key)";
+
+/// `params::parse`, with serde's "missing field" turned into an error naming the key, under
+/// `prefix` (`""` or `"suction."`).
+fn parse_keys<T: DeserializeOwned>(table: &toml::Table, prefix: &str) -> Result<T, ParamError> {
+    params::parse(table).map_err(|mut e| {
+        if e.key.is_empty() {
+            if let Some(rest) = e.msg.strip_prefix("missing field `") {
+                if let Some(end) = rest.find('`') {
+                    e = ParamError::new(&rest[..end], MISSING);
+                }
+            }
+        }
+        if !prefix.is_empty() {
+            e.key = format!("{prefix}{}", e.key);
+        }
+        e
+    })
+}
+
 impl Tool {
-    /// r = 2r / 2: the radius of the circle that bounds the jaw opening (m).
+    /// r = 2r / 2: the radius of the circle that bounds the jaw opening (m); NaN when the tool
+    /// states no jaw opening.
     pub fn radius(&self) -> f64 {
         self.jaw_opening / 2.0
     }
@@ -137,7 +200,51 @@ impl Tool {
         self.checks.iter().any(|c| c == name)
     }
 
-    /// Checks every key.
+    /// Whether the tool lists a check that reads the jaw keys ([`JAW_CHECKS`]).
+    pub fn lists_jaw_check(&self) -> bool {
+        self.checks.iter().any(|c| JAW_CHECKS.contains(&c.as_str()))
+    }
+
+    /// Checks that the jaw keys are stated and in range (what a jaw check needs, whatever the
+    /// tool lists). Errors name the key.
+    pub fn require_jaw(&self) -> Result<(), ParamError> {
+        for (key, v, range) in self.jaw_keys() {
+            if v.is_nan() {
+                return Err(ParamError::new(key, MISSING));
+            }
+            range.check(key, v)?;
+        }
+        Ok(())
+    }
+
+    fn jaw_keys(&self) -> [(&'static str, f64, Range); 3] {
+        [
+            ("jaw_opening", self.jaw_opening, Range::POSITIVE),
+            ("finger_thickness", self.finger_thickness, Range::POSITIVE),
+            ("clearance", self.clearance, Range::NON_NEGATIVE),
+        ]
+    }
+
+    /// The sub-table of check `check` (`[suction]` for `"suction"`), if the file has one.
+    pub fn check_table(&self, check: &str) -> Option<&toml::Table> {
+        self.check_tables.get(check)
+    }
+
+    /// Parses the sub-table of check `check` into the check's typed parameters (use
+    /// `#[serde(deny_unknown_fields)]`). Errors name the key under the table
+    /// (`suction.cup_diameter`); a missing table is an error naming `check`.
+    pub fn check_params<T: DeserializeOwned>(&self, check: &str) -> Result<T, ParamError> {
+        let table = self.check_table(check).ok_or_else(|| {
+            ParamError::new(
+                check,
+                format!("missing table `[{check}]` (check `{check}` reads its keys from it)"),
+            )
+        })?;
+        parse_keys(table, &format!("{check}."))
+    }
+
+    /// Checks every key: the name, the jaw keys (required when a jaw check is listed, in range
+    /// whenever stated), the check names, and that every sub-table names a listed check.
     pub fn validate(&self) -> Result<(), ParamError> {
         let name_ok = |s: &str| {
             !s.is_empty()
@@ -153,9 +260,15 @@ impl Tool {
                 ),
             ));
         }
-        Range::POSITIVE.check("jaw_opening", self.jaw_opening)?;
-        Range::POSITIVE.check("finger_thickness", self.finger_thickness)?;
-        Range::NON_NEGATIVE.check("clearance", self.clearance)?;
+        if self.lists_jaw_check() {
+            self.require_jaw()?;
+        } else {
+            for (key, v, range) in self.jaw_keys() {
+                if !v.is_nan() {
+                    range.check(key, v)?;
+                }
+            }
+        }
         for (i, c) in self.checks.iter().enumerate() {
             if !name_ok(c) {
                 return Err(ParamError::new(
@@ -172,24 +285,48 @@ impl Tool {
                 ));
             }
         }
+        if let Some(t) = self.check_tables.keys().find(|t| !self.applies(t)) {
+            return Err(ParamError::new(
+                t.as_str(),
+                format!("a table for check `{t}`, which `checks` does not list"),
+            ));
+        }
         Ok(())
     }
 
-    /// Parses and validates a tool table. Errors name the key (a missing key too).
+    /// Parses and validates a tool table. Errors name the key (a missing key too). Every
+    /// table-valued key is a per-check sub-table; the check validates its keys when its stage is
+    /// built ([`FeasibilityCheck::check_tool`]).
     pub fn from_table(table: &toml::Table) -> Result<Tool, ParamError> {
-        let tool: Tool = params::parse(table).map_err(|mut e| {
-            if e.key.is_empty() {
-                if let Some(rest) = e.msg.strip_prefix("missing field `") {
-                    if let Some(end) = rest.find('`') {
-                        e = ParamError::new(
-                            &rest[..end],
-                            "missing key (tool files state every key)",
-                        );
-                    }
+        let mut scalars = toml::Table::new();
+        let mut check_tables = BTreeMap::new();
+        for (k, v) in table {
+            match v {
+                toml::Value::Table(t) => {
+                    check_tables.insert(k.clone(), t.clone());
+                }
+                v => {
+                    scalars.insert(k.clone(), v.clone());
                 }
             }
-            e
-        })?;
+        }
+        let keys: ToolKeys = parse_keys(&scalars, "")?;
+        let tool = Tool {
+            name: keys.name,
+            jaw_opening: keys.jaw_opening.unwrap_or(f64::NAN),
+            finger_thickness: keys.finger_thickness.unwrap_or(f64::NAN),
+            clearance: keys.clearance.unwrap_or(f64::NAN),
+            checks: keys.checks,
+            check_tables,
+        };
+        // A stated key is range-checked even where no check reads it (a stated NaN is out of
+        // range, not "unstated").
+        let stated = [keys.jaw_opening, keys.finger_thickness, keys.clearance];
+        for ((key, _, range), v) in tool.jaw_keys().into_iter().zip(stated) {
+            if let Some(v) = v {
+                range.check(key, v)?;
+            }
+        }
         tool.validate()?;
         Ok(tool)
     }
@@ -309,9 +446,34 @@ pub enum CheckError {
         /// max(w_f, clearance) / γ (px).
         size_px: f64,
     },
-    /// The tool table is invalid.
+    /// The tool table is invalid, or lacks a key the check reads.
     #[error("invalid tool: {0}")]
     Tool(ParamError),
+    /// The check's own parameters are invalid (a check built from a stage table has them
+    /// validated already).
+    #[error("invalid check parameters: {0}")]
+    Config(ParamError),
+    /// The depth image does not match the mask's size.
+    #[error("the depth image ({width}×{height}, {len} values) does not match the {}×{} mask", mask[0], mask[1])]
+    DepthShape {
+        /// Depth width (px).
+        width: u32,
+        /// Depth height (px).
+        height: u32,
+        /// Depth values held.
+        len: usize,
+        /// The mask's width and height (px).
+        mask: [u32; 2],
+    },
+    /// The intrinsics cannot back-project (f_x, f_y not finite and positive, or c_x, c_y not
+    /// finite).
+    #[error("intrinsics unusable for back-projection: f_x = {fx}, f_y = {fy} (expected finite and positive, with a finite principal point)")]
+    Intrinsics {
+        /// f_x received (px).
+        fx: f64,
+        /// f_y received (px).
+        fy: f64,
+    },
 }
 
 /// A grasp rectangle in pixel coordinates: the jaws close along the `length` axis (direction
@@ -435,6 +597,20 @@ pub trait FeasibilityCheck: Send + Sync {
     fn name(&self) -> &str;
     /// The verdict for one object and tool.
     fn check(&self, obj: &ObjectView, tool: &Tool) -> Verdict;
+    /// Checks that `tool` carries the keys this check reads; the stage calls it when it is built,
+    /// if the tool lists the check, so a bad tool file is a config error naming the file and key.
+    /// The default: the check reads no sub-table, so a `[name]` table in the tool file is an
+    /// error (a check that reads its sub-table overrides this, e.g. with
+    /// [`Tool::check_params`]).
+    fn check_tool(&self, tool: &Tool) -> Result<(), ParamError> {
+        match tool.check_table(self.name()) {
+            Some(_) => Err(ParamError::new(
+                self.name(),
+                format!("check `{}` reads no table from the tool file", self.name()),
+            )),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Inclusive bounding box `[u_min, v_min, u_max, v_max]` of the set pixels.
@@ -458,6 +634,13 @@ pub fn precheck(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckError
         return Err(CheckError::NoMetricScale { gamma: obj.gamma });
     }
     Ok(b)
+}
+
+/// [`precheck`] for a parallel-jaw check: the tool must also state the jaw keys
+/// ([`Tool::require_jaw`]).
+pub fn precheck_jaw(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckError> {
+    tool.require_jaw().map_err(CheckError::Tool)?;
+    precheck(obj, tool)
 }
 
 /// Bounding box of the set pixels of a well-formed mask, `None` when it is empty (or malformed).
@@ -580,6 +763,89 @@ mod tests {
         assert_eq!(key(&format!("{full}jaw_openning = 0.1\n")), "jaw_openning");
         let e = Tool::load(Path::new("/nonexistent/tool.toml")).unwrap_err();
         assert!(matches!(e, ToolError::Io { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_tool_states_the_keys_its_checks_read() {
+        let parse = |s: &str| Tool::from_table(&toml::from_str(s).unwrap());
+        let key = |s: &str| parse(s).unwrap_err().key;
+        // A suction tool: no jaw keys, a `[suction]` table for its check to read.
+        let cup = "name = \"cup\"\nchecks = [\"suction\"]\n[suction]\ncup_diameter = 0.03\n";
+        let t = parse(cup).unwrap();
+        assert!(t.jaw_opening.is_nan() && t.radius().is_nan() && !t.lists_jaw_check());
+        assert_eq!(t, parse(cup).unwrap(), "unstated keys compare equal");
+        assert_eq!(
+            t.check_table("suction").unwrap().get("cup_diameter"),
+            Some(&toml::Value::Float(0.03))
+        );
+        assert_eq!(t.require_jaw().unwrap_err().key, "jaw_opening");
+        // A stated jaw key is range-checked even when no jaw check reads it.
+        assert_eq!(
+            key(&cup.replace("checks", "jaw_opening = -1.0\nchecks")),
+            "jaw_opening"
+        );
+        assert_eq!(
+            key(&cup.replace("checks", "clearance = nan\nchecks")),
+            "clearance"
+        );
+        // Listing a jaw check makes the jaw keys required.
+        assert_eq!(
+            key(&cup.replace("[\"suction\"]", "[\"suction\", \"morph\"]")),
+            "jaw_opening"
+        );
+        // A table for a check the tool does not list, an unknown scalar key.
+        assert_eq!(key(&cup.replace("[\"suction\"]", "[]")), "suction");
+        assert_eq!(
+            key(&cup.replace("checks", "cup_diameter = 0.03\nchecks")),
+            "cup_diameter"
+        );
+        // The check's own keys, through `check_params`: errors name the key under the table.
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct Cup {
+            cup_diameter: f64,
+        }
+        assert!(t.check_params::<Cup>("suction").is_ok());
+        let no_key = parse(&cup.replace("cup_diameter = 0.03", "")).unwrap();
+        assert_eq!(
+            no_key.check_params::<Cup>("suction").unwrap_err(),
+            ParamError::new("suction.cup_diameter", MISSING)
+        );
+        assert_eq!(
+            Tool::default()
+                .check_params::<Cup>("suction")
+                .unwrap_err()
+                .key,
+            "suction"
+        );
+        // A jaw check run with this tool cannot run, and says which key is missing.
+        let (d, k, m) = (depth_1m(), intrinsics(), boxed(5, 6, 3, 4));
+        let v = ObjectView::new(&m, &d, &k);
+        assert_eq!(precheck(&v, &t), Ok([5, 6, 7, 9]));
+        assert!(matches!(precheck_jaw(&v, &t), Err(CheckError::Tool(e)) if e.key == "jaw_opening"));
+        // A check that reads no table rejects one named after it.
+        let bbox_table = Tool {
+            check_tables: [("bbox".to_string(), toml::Table::new())].into(),
+            ..Tool::default()
+        };
+        let bbox = crate::bbox_feasibility::BboxFeasibility::default();
+        assert_eq!(bbox.check_tool(&bbox_table).unwrap_err().key, "bbox");
+        assert!(bbox.check_tool(&Tool::default()).is_ok());
+    }
+
+    #[test]
+    fn the_shipped_tool_files_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/tools");
+        let wide = Tool::load(&dir.join("robotiq_2f140.toml")).unwrap();
+        assert_eq!(wide.jaw_opening, 0.140);
+        assert_eq!(wide.checks, ["bbox", "morph", "adv"]);
+        let cup = Tool::load(&dir.join("suction_cup_30mm.toml")).unwrap();
+        assert_eq!(
+            (cup.name.as_str(), cup.checks.as_slice()),
+            ("suction_cup_30mm", &["suction".to_string()][..])
+        );
+        assert!(cup.check_table("suction").is_some());
     }
 
     #[test]

@@ -13,6 +13,7 @@ mod perceive;
 mod recording;
 mod registry;
 mod scheduler;
+mod suction;
 
 /// A fresh temporary folder.
 pub fn tmp() -> tempfile::TempDir {

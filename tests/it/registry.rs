@@ -13,6 +13,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "feas.adv",
         "feas.bbox",
         "feas.morph",
+        "feas.suction",
         "manip.area_prior",
         "manip.eef_evolution",
         "manip.forecast",
