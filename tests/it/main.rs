@@ -15,6 +15,7 @@ mod perceive;
 mod recording;
 mod registry;
 mod scheduler;
+mod suction;
 mod variants;
 
 /// A fresh temporary folder.
