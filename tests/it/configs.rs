@@ -71,6 +71,7 @@ fn built_in_default_is_configs_guider_toml() {
             "morph",
             "saliency",
             "fused",
+            "suction",
             "cascade",
             "pool",
             "forecast",
@@ -171,7 +172,7 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 20);
+    assert_eq!(plan.stages.len(), 21);
 }
 
 #[test]

@@ -208,34 +208,22 @@ fn a_config_variant_swaps_the_gripper_for_the_cup() {
             .collect()
     };
     assert_eq!(f, all(false));
-    // The variant: every stage reads the suction cup's tool file, and a `feas.suction` stage
-    // feeds the cascade and the pooling.
-    let cup = root.join("configs/tools/suction_cup_30mm.toml");
-    let cup = cup.display();
-    let variant = format!(
-        r#"extends = "{base}"
-[stages.bbox]
-tool = "{cup}"
-[stages.morph]
-tool = "{cup}"
-[stages.adv]
-tool = "{cup}"
-[stages.suction]
-kind = "feas.suction"
-trigger = "snapshot"
-inputs = {{ instances = "instances" }}
-tool = "{cup}"
-[stages.cascade]
-tool = "{cup}"
-inputs = {{ feasibility = ["bbox", "morph", "adv", "suction"] }}
-[stages.pool]
-inputs = {{ feasibility = ["bbox", "morph", "adv", "suction"] }}
-"#,
-        base = root.join("configs/guider.toml").display()
+    // The shipped tool-swap variant: one `[defaults]` line gives every stage that takes a tool
+    // the suction cup's file; the base's `feas.suction` stage feeds the cascade and the pooling.
+    let file = root.join("configs/ablations/suction-cup.toml");
+    let variant = std::fs::read_to_string(&file).unwrap();
+    let lines: Vec<&str> = variant
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .collect();
+    assert_eq!(
+        lines,
+        [
+            "extends = \"../guider.toml\"",
+            "[defaults]",
+            "tool = \"../tools/suction_cup_30mm.toml\""
+        ]
     );
-    let d = crate::tmp();
-    let file = d.path().join("suction.toml");
-    std::fs::write(&file, variant).unwrap();
     let (s, cam, p) = perceive(Some(&file));
     // The jaw checks do not apply to the cup: they judge nothing, say why, and give no mask.
     for check in ["bbox", "morph", "adv"] {
