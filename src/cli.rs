@@ -1,10 +1,10 @@
-//! The `guider` command line, as a library function: the `guider` binary is `crate::cli::main()`,
+//! The `guider` command line, as a library function: the `guider` binary is `guider::cli::main()`,
 //! and a crate that brings its own plugins builds the same program with them linked:
 //!
 //! ```no_run
 //! fn main() -> std::process::ExitCode {
 //!     // my_plugins::link();   // keep the plugin crate's registrations (docs/plugins.md)
-//!     crate::cli::main()
+//!     guider::cli::main()
 //! }
 //! ```
 
