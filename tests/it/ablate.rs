@@ -66,6 +66,7 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
     let variants = vec![
         abl.join("no-synergy.toml"),
         abl.join("saliency-only.toml"),
+        abl.join("suction-cup.toml"),
         sweep,
     ];
     let out = d.path().join("abl");
@@ -79,9 +80,10 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
     })
     .unwrap();
     assert!(md.contains("| no-synergy | 2 |"), "{md}");
-    // Base, no-synergy and both r_syn variants share one perception; saliency-only has its own.
+    // Base, no-synergy and both r_syn variants share one perception; saliency-only and the
+    // suction cup (another tool: other feasibility masks) have their own.
     assert!(
-        md.contains("each trial read 1 time(s); perception run once per trial for each of 2 distinct perception(s) over 5 configs"),
+        md.contains("each trial read 1 time(s); perception run once per trial for each of 3 distinct perception(s) over 6 configs"),
         "{md}"
     );
     let csv = std::fs::read_to_string(out.join("ablation.csv")).unwrap();
@@ -98,7 +100,8 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
             "no-synergy",
             "r:stages.synergy.r_syn=0.05",
             "r:stages.synergy.r_syn=0.15",
-            "saliency-only"
+            "saliency-only",
+            "suction-cup"
         ]
     );
     let trials_csv = std::fs::read_to_string(out.join("trials.csv")).unwrap();
@@ -118,7 +121,7 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
     // Shared perception (no-synergy takes the base's object lists) and perception of its own
     // (saliency-only) both give exactly what `evaluate` gives with that config alone.
     assert_eq!(base, evaluate_rows(&trials, None, &d.path().join("e0")));
-    for v in ["no-synergy", "saliency-only"] {
+    for v in ["no-synergy", "saliency-only", "suction-cup"] {
         assert_eq!(
             arm_rows(&trials_csv, v),
             evaluate_rows(
