@@ -127,7 +127,10 @@ fn every_pipeline_config_replays_a_short_trial() {
     let t = guider_sim::simulate_with(&world, &task, &style, 5, 0, &cfg).unwrap();
     let trial = d.path().join("P5_T1.mcap");
     guider::record::write_trial(&t, &trial).unwrap();
-    let mut configs = vec![crate::root().join("configs/guider.toml")];
+    let mut configs = vec![
+        crate::root().join("configs/guider.toml"),
+        crate::root().join("configs/guider-onnx.toml"),
+    ];
     let mut ablations: Vec<_> = std::fs::read_dir(crate::root().join("configs/ablations"))
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -157,6 +160,22 @@ fn every_pipeline_config_replays_a_short_trial() {
     }
     let rec = guider::replay::read_trial(&trial, &plans[0].1).unwrap();
     for (c, plan) in plans {
+        // A config whose ONNX model is absent (models/ is the user's) is only validated.
+        let absent: Vec<String> = plan
+            .stages
+            .iter()
+            .filter_map(|s| {
+                s.params
+                    .get("model")
+                    .and_then(|m| m.as_str())
+                    .map(str::to_string)
+            })
+            .filter(|m| !std::path::Path::new(m).is_file())
+            .collect();
+        if !absent.is_empty() {
+            eprintln!("{c}: validated only (model {absent:?} absent)");
+            continue;
+        }
         let r =
             guider::replay::replay_plan(&rec, plan, &trial).unwrap_or_else(|e| panic!("{c}: {e}"));
         let scored = guider::replay::score(&r, &metrics);

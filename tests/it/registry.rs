@@ -33,6 +33,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "perc.prompted_segmentation",
         "perc.saliency_ft",
         "perc.saliency_fusion",
+        "saliency.u2net",
     ];
     assert_eq!(names, expected);
 }
@@ -41,12 +42,23 @@ fn registry_holds_the_expected_plugins_in_name_order() {
 fn every_plugin_builds_from_its_registered_defaults_and_from_nothing() {
     guider::link_plugins();
     for spec in Registry::global().unwrap().iter() {
+        // A key whose default is "(required)" has none: it gets a placeholder here, and a table
+        // without it must be rejected naming it.
+        let required: Vec<&str> = spec
+            .params
+            .iter()
+            .filter(|p| p.default == "(required)")
+            .map(|p| p.key)
+            .collect();
         let text: String = spec
             .params
             .iter()
-            // A default written "(…)" means the key is left out (an optional value).
-            .filter(|p| !p.default.starts_with('('))
-            .map(|p| format!("{} = {}\n", p.key, p.default))
+            .map(|p| match p.default {
+                "(required)" => format!("{} = \"placeholder\"\n", p.key),
+                // A default written "(…)" means the key is left out (an optional value).
+                d if d.starts_with('(') => String::new(),
+                d => format!("{} = {}\n", p.key, d),
+            })
             .collect();
         let table: toml::Table = toml::from_str(&text)
             .unwrap_or_else(|e| panic!("{}: defaults do not parse: {e}", spec.name));
@@ -55,11 +67,19 @@ fn every_plugin_builds_from_its_registered_defaults_and_from_nothing() {
             "{}: registered defaults rejected",
             spec.name
         );
-        assert!(
-            (spec.build)(&toml::Table::new()).is_ok(),
-            "{}: empty table rejected",
-            spec.name
-        );
+        match required.first() {
+            None => assert!(
+                (spec.build)(&toml::Table::new()).is_ok(),
+                "{}: empty table rejected",
+                spec.name
+            ),
+            Some(k) => assert_eq!(
+                (spec.build)(&toml::Table::new()).err().map(|e| e.key),
+                Some(k.to_string()),
+                "{}: a table without `{k}` accepted",
+                spec.name
+            ),
+        }
         let bad: toml::Table = toml::from_str("no_such_key = 1").unwrap();
         let e = (spec.build)(&bad).err().expect("unknown key accepted");
         assert_eq!(e.key, "no_such_key", "{}", spec.name);
