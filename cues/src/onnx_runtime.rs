@@ -189,6 +189,9 @@ pub struct Port {
     pub shape: Vec<i64>,
 }
 
+/// One output tensor: its shape and its values (row-major).
+pub type TensorF32 = (Vec<i64>, Vec<f32>);
+
 /// A loaded model: the session and its ports as read from the model file.
 pub struct OnnxModel {
     session: ort::session::Session,
@@ -245,7 +248,7 @@ impl OnnxModel {
         &mut self,
         shape: &[i64],
         data: Vec<f32>,
-    ) -> Result<Vec<(Vec<i64>, Vec<f32>)>, OnnxError> {
+    ) -> Result<Vec<TensorF32>, OnnxError> {
         let err = |e: ort::Error| OnnxError::Run {
             path: self.path.clone(),
             msg: e.to_string(),
