@@ -13,6 +13,7 @@ pub mod cluster_hdbscan;
 pub mod cluster_stage;
 pub mod dbscan_clusters;
 pub mod depth_cloud;
+pub mod fastsam_post;
 pub mod feasibility_stage;
 pub mod hdbscan_boruvka;
 pub mod hdbscan_clusters;
