@@ -180,8 +180,10 @@ fn cv_linear_coefs(dst: u32, src: u32) -> Vec<(usize, i32, i32)> {
 /// does, bit for bit: half-pixel centres (`src = (dst + 0.5)·src_size/dst_size − 0.5`, clamped to
 /// the border), 11-bit fixed-point weights, OpenCV's vertical rounding
 /// `((b0·(S0 >> 4)) >> 16 + (b1·(S1 >> 4)) >> 16 + 2) >> 2`, and OpenCV's switch to `INTER_AREA`
-/// (2×2 mean, rounded) for an exact 2× down-scale. Checked against `opencv-python-headless`
-/// 5.1.0 on random images of eight size pairs (up, down, non-uniform, 2×): no differing value.
+/// (2×2 mean, rounded) for an exact 2× down-scale. A NumPy transcription of these steps matched
+/// `opencv-python-headless` 5.1.0 on random images of thirteen size pairs (up, down, non-uniform,
+/// 2×, 3×, 4×, 6×) with no differing value; the unit test checks this code against cv2's output
+/// on three pairs.
 /// Same size returns a copy. A zero-sized input or output gives an empty image.
 pub fn resize_rgb8_linear(src: &RgbImage, dst_w: u32, dst_h: u32) -> RgbImage {
     let (sw, sh) = (src.width as usize, src.height as usize);
@@ -515,16 +517,18 @@ impl Prototypes<'_> {
         Ok(())
     }
 
-    /// Logit `Σ_k c_k P_k(x, y)` at grid cell (x, y).
-    #[inline]
-    fn logit(&self, coeffs: &[f32], x: usize, y: usize) -> f32 {
+    /// Logits `Σ_k c_k P_k(x, y)` of grid row `y`, columns `x0 .. x0 + out.len()`, summed over k
+    /// in order (prototype-major, so every read is contiguous).
+    fn logit_row(&self, coeffs: &[f32], y: usize, x0: usize, out: &mut [f32]) {
         let plane = self.height * self.width;
-        let o = y * self.width + x;
-        coeffs
-            .iter()
-            .enumerate()
-            .map(|(k, &c)| c * self.data[k * plane + o])
-            .sum()
+        out.fill(0.0);
+        for (k, &c) in coeffs.iter().enumerate() {
+            let o = k * plane + y * self.width + x0;
+            let n = out.len();
+            for (l, &p) in out.iter_mut().zip(&self.data[o..o + n]) {
+                *l += c * p;
+            }
+        }
     }
 }
 
@@ -539,6 +543,37 @@ pub struct Detection {
     pub xyxy: [f64; 4],
     /// The binary mask over the image.
     pub mask: Mask,
+    /// Number of set pixels of `mask`.
+    pub pixels: usize,
+    /// Pixel rectangle `[x0, y0, x1, y1)` outside which `mask` is false (all 0 when `pixels`
+    /// is 0).
+    pub extent: [u32; 4],
+}
+
+/// Set-pixel count and bounding rectangle `[x0, y0, x1, y1)` of a mask within a search
+/// rectangle.
+fn mask_extent(m: &Mask, search: [usize; 4]) -> (usize, [u32; 4]) {
+    let w = m.width as usize;
+    let (mut n, mut e) = (0usize, [u32::MAX, u32::MAX, 0, 0]);
+    for y in search[1]..search[3] {
+        let row = &m.data[y * w + search[0]..y * w + search[2]];
+        let c = row.iter().filter(|&&b| b).count();
+        if c > 0 {
+            n += c;
+            let first = row.iter().position(|&b| b).unwrap_or(0) + search[0];
+            let last = row.iter().rposition(|&b| b).unwrap_or(0) + search[0];
+            e = [
+                e[0].min(first as u32),
+                e[1].min(y as u32),
+                e[2].max(last as u32 + 1),
+                e[3].max(y as u32 + 1),
+            ];
+        }
+    }
+    if n == 0 {
+        e = [0; 4];
+    }
+    (n, e)
 }
 
 /// One source sample of PyTorch's `F.interpolate(mode="bilinear", align_corners=False)`:
@@ -605,19 +640,25 @@ fn crop_range(lo: f32, hi: f32, n: usize) -> (usize, usize) {
 /// `align_corners=False`), `crop_mask` with the box in image pixels (pixel (x, y) kept when
 /// `x1 ≤ x < x2` and `y1 ≤ y < y2`), and `> 0` (sigmoid > 0.5). Only the box's pixels are
 /// computed: the rest are zero after the crop.
-fn mask_native(protos: &Prototypes, coeffs: &[f32], b: &[f64; 4], w0: u32, h0: u32) -> Mask {
+fn mask_native(
+    protos: &Prototypes,
+    coeffs: &[f32],
+    b: &[f64; 4],
+    w0: u32,
+    h0: u32,
+) -> (Mask, [usize; 4]) {
     let mut mask = Mask::empty(w0, h0);
     let (top, bottom, left, right) = unpad_rect(protos.height, protos.width, h0, w0);
     let (ch, cw) = (bottom - top, right - left);
     if ch == 0 || cw == 0 {
-        return mask;
+        return (mask, [0; 4]);
     }
     let (sx, sy) = (cw as f32 / w0 as f32, ch as f32 / h0 as f32);
     let bf = b.map(|v| v as f32);
     let (x0, x1) = crop_range(bf[0], bf[2], w0 as usize);
     let (y0, y1) = crop_range(bf[1], bf[3], h0 as usize);
     if x0 >= x1 || y0 >= y1 {
-        return mask;
+        return (mask, [0; 4]);
     }
     let cols: Vec<_> = (x0..x1).map(|x| torch_src(x, sx, cw)).collect();
     let rows: Vec<_> = (y0..y1).map(|y| torch_src(y, sy, ch)).collect();
@@ -627,9 +668,8 @@ fn mask_native(protos: &Prototypes, coeffs: &[f32], b: &[f64; 4], w0: u32, h0: u
     let gw = gx1 - gx0 + 1;
     let mut lg = vec![0f32; gw * (gy1 - gy0 + 1)];
     for gy in gy0..=gy1 {
-        for gx in gx0..=gx1 {
-            lg[(gy - gy0) * gw + gx - gx0] = protos.logit(coeffs, gx + left, gy + top);
-        }
+        let row = &mut lg[(gy - gy0) * gw..(gy - gy0 + 1) * gw];
+        protos.logit_row(coeffs, gy + top, gx0 + left, row);
     }
     let w = w0 as usize;
     for (ry, &(iy, dy, ly1)) in rows.iter().enumerate() {
@@ -644,7 +684,7 @@ fn mask_native(protos: &Prototypes, coeffs: &[f32], b: &[f64; 4], w0: u32, h0: u
             out[x0 + rx] = v > 0.0;
         }
     }
-    mask
+    (mask, [x0, y0, x1, y1])
 }
 
 /// `retina_masks=False`: Ultralytics `process_mask(..., upsample=True)` (logits, `crop_mask` on
@@ -668,9 +708,7 @@ fn mask_input_size(
     let (gy0, gy1) = crop_range(b[1] * fy, b[3] * fy, mh);
     let mut lg = vec![0f32; mw * mh];
     for gy in gy0..gy1 {
-        for gx in gx0..gx1 {
-            lg[gy * mw + gx] = protos.logit(coeffs, gx, gy);
-        }
+        protos.logit_row(coeffs, gy, gx0, &mut lg[gy * mw + gx0..gy * mw + gx1]);
     }
     let (sx, sy) = (mw as f32 / iw as f32, mh as f32 / ih as f32);
     let cols: Vec<_> = (0..iw).map(|x| torch_src(x, sx, mw)).collect();
@@ -766,18 +804,22 @@ pub fn assemble_masks(
         .iter()
         .map(|c| {
             let xyxy = scale_box(&c.xyxy, input_w, input_h, image_w, image_h);
-            let mask = if retina_masks {
+            let (mask, search) = if retina_masks {
                 mask_native(protos, &c.coeffs, &xyxy, image_w, image_h)
             } else {
-                mask_input_size(
+                let m = mask_input_size(
                     protos, &c.coeffs, &c.xyxy, input_w, input_h, image_w, image_h,
-                )
+                );
+                (m, [0, 0, image_w as usize, image_h as usize])
             };
+            let (pixels, extent) = mask_extent(&mask, search);
             Detection {
                 index: c.index,
                 confidence: c.confidence as f64,
                 xyxy,
                 mask,
+                pixels,
+                extent,
             }
         })
         .collect())
@@ -856,11 +898,12 @@ pub fn postprocess(
 /// of the image or its confidence is below `tau_conf`; `F` is the OR of the kept masks.
 ///
 /// # Returns
-/// [`Instances`] with one [`Instance`] per candidate detection, in detection order (confidence
-/// descending), each naming the first prompt that selected it; prompts outside the image or
-/// not finite select nothing.
+/// [`Instances`] with one [`Instance`] per candidate detection (its mask moved, not copied), in
+/// detection order (confidence descending), each naming the first prompt that selected it;
+/// prompts outside the image or not finite select nothing, and a detection whose mask is not
+/// `image_w × image_h` is skipped.
 pub fn select_prompted(
-    detections: &[Detection],
+    detections: Vec<Detection>,
     prompts: &[[f64; 2]],
     image_w: u32,
     image_h: u32,
@@ -888,15 +931,20 @@ pub fn select_prompted(
         else {
             continue;
         };
-        let fraction = d.mask.count() as f64 / area;
+        let fraction = d.pixels as f64 / area;
         let kept = fraction <= max_area_fraction && d.confidence >= tau_conf;
         if kept {
-            for (m, &b) in merged.data.iter_mut().zip(&d.mask.data) {
-                *m |= b;
+            let e = d.extent.map(|v| v as usize);
+            let w = image_w as usize;
+            for y in e[1]..e[3].min(image_h as usize) {
+                let r = y * w + e[0]..y * w + e[2].min(w);
+                for (m, &b) in merged.data[r.clone()].iter_mut().zip(&d.mask.data[r]) {
+                    *m |= b;
+                }
             }
         }
         masks.push(Instance {
-            mask: d.mask.clone(),
+            mask: d.mask,
             confidence: d.confidence,
             prompt: Some(prompt),
             kept,
@@ -1349,6 +1397,8 @@ mod tests {
         }
         assert_mask(&d[0].mask, 500, 300, [50, 25, 150, 125]);
         assert_mask(&d[1].mask, 500, 300, [50, 25, 150, 125]);
+        assert_eq!((d[0].pixels, d[0].extent), (10_000, [50, 25, 150, 125]));
+        assert_eq!((d[1].pixels, d[1].extent), (10_000, [50, 25, 150, 125]));
         // A tighter box cuts the band: image [60.3, 30, 140, 110.2] keeps y 30..110 as well.
         let tight = Candidate {
             xyxy: to_input([60.3, 30.0, 140.0, 110.2]),
@@ -1458,7 +1508,7 @@ mod tests {
 
         // Prompts inside m0, m1 and m2; every pixel is also in the whole-image mask.
         let prompts = [[100.2, 70.0], [300.0, 150.4], [420.0, 220.0], [10.0, 290.0]];
-        let inst = select_prompted(&found, &prompts, 500, 300, 0.25, 0.4);
+        let inst = select_prompted(found.clone(), &prompts, 500, 300, 0.25, 0.4);
         let sel: Vec<(Option<usize>, bool)> =
             inst.masks.iter().map(|i| (i.prompt, i.kept)).collect();
         // The whole-image mask (first prompt inside it: 0) is dropped for its area (100 % >
@@ -1491,7 +1541,7 @@ mod tests {
         // (249.4 rounds to 249, just left of m1), outside the image, not finite.
         let small: Vec<Detection> = found[1..].to_vec();
         let outside = [[10.0, 290.0], [249.4, 150.0], [-3.0, 5.0], [f64::NAN, 1.0]];
-        let inst = select_prompted(&small, &outside, 500, 300, 0.25, 0.4);
+        let inst = select_prompted(small, &outside, 500, 300, 0.25, 0.4);
         assert!(inst.masks.is_empty());
         assert_eq!(inst.merged.count(), 0);
         assert_eq!(inst.prompts.len(), 4);
@@ -1505,13 +1555,15 @@ mod tests {
             confidence: c,
             xyxy: [0.0; 4],
             mask: rect_mask(10, 10, r),
+            pixels: ((r[2] - r[0]) * (r[3] - r[1])) as usize,
+            extent: r,
         };
         let dets = [
             det([0, 0, 5, 5], 0.4),
             det([0, 0, 5, 6], 0.9),
             det([0, 0, 2, 2], 0.39),
         ];
-        let inst = select_prompted(&dets, &[[1.0, 1.0]], 10, 10, 0.25, 0.4);
+        let inst = select_prompted(dets.to_vec(), &[[1.0, 1.0]], 10, 10, 0.25, 0.4);
         let kept: Vec<bool> = inst.masks.iter().map(|i| i.kept).collect();
         assert_eq!(kept, vec![true, false, false]);
         assert_eq!(inst.merged, rect_mask(10, 10, [0, 0, 5, 5]));
@@ -1604,6 +1656,7 @@ mod tests {
         let t = std::time::Instant::now();
         let reps = 10;
         let mut n = 0;
+        let mut t_select = std::time::Duration::ZERO;
         for _ in 0..reps {
             let found = postprocess(
                 &o0,
@@ -1618,11 +1671,17 @@ mod tests {
             )
             .unwrap();
             n = found.len();
-            let inst = select_prompted(&found, &prompts, 640, 480, 0.25, 0.4);
+            let ts = std::time::Instant::now();
+            let inst = select_prompted(found, &prompts, 640, 480, 0.25, 0.4);
+            t_select += ts.elapsed();
             std::hint::black_box(inst);
         }
         let ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
-        println!("fastsam_post: {n} masks on 640×480: {ms:.2} ms per frame (decode, NMS, masks, prompts)");
+        let ms_sel = t_select.as_secs_f64() * 1e3 / reps as f64;
+        println!(
+            "fastsam_post: {n} masks on 640×480: {ms:.2} ms per frame (decode, NMS, masks, \
+             prompts), of which prompt selection {ms_sel:.2} ms"
+        );
         assert!(n >= 95);
     }
 }
