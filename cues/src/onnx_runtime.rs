@@ -244,11 +244,7 @@ impl OnnxModel {
 
     /// Runs the model on one f32 input of shape `shape`; returns every output as (shape, data),
     /// in graph order.
-    pub fn run(
-        &mut self,
-        shape: &[i64],
-        data: Vec<f32>,
-    ) -> Result<Vec<TensorF32>, OnnxError> {
+    pub fn run(&mut self, shape: &[i64], data: Vec<f32>) -> Result<Vec<TensorF32>, OnnxError> {
         let err = |e: ort::Error| OnnxError::Run {
             path: self.path.clone(),
             msg: e.to_string(),

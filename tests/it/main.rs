@@ -11,6 +11,7 @@ mod external_plugin;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;
+mod onnx;
 mod perceive;
 mod recording;
 mod registry;

@@ -53,7 +53,7 @@ def main():
     d0 = sess.run(None, {inp.name: x})[0][0]  # (1, h, w)
     s = resize_bilinear(d0.astype(np.float32), w, h)[0].astype(np.float64)
     s = (s - s.min()) / (s.max() - s.min() + 1e-8)
-    np.save(out, s.astype(np.float32))
+    np.save(out, np.ascontiguousarray(s, dtype=np.float32))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,223 @@
+//! Issue 7, items 1, 2 and 5: the learned cues through the real ONNX Runtime.
+//!
+//! These tests need Python with `onnx` and `onnxruntime` (the wheel also provides the runtime
+//! library guider loads). Without them they print a notice and pass, unless
+//! `GUIDER_REQUIRE_ONNX=1` (set by `.ci/run` and the README's test command) makes that a
+//! failure.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use guider_cues::onnx_runtime::OnnxModel;
+use guider_cues::saliency_u2net::{postprocess, preprocess, U2NetConfig};
+
+/// The runtime library of the Python `onnxruntime` wheel, or `None` (with a notice) when Python,
+/// `onnx` or `onnxruntime` is missing and the runtime is not required.
+fn python_runtime() -> Option<PathBuf> {
+    let out = Command::new("python3")
+        .args([
+            "-c",
+            "import onnx, onnxruntime, os, glob; d = os.path.join(os.path.dirname(onnxruntime.__file__), 'capi'); print(sorted(glob.glob(os.path.join(d, 'libonnxruntime.so*')))[-1])",
+        ])
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {
+            Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+        }
+        other => {
+            let why = match other {
+                Ok(o) => String::from_utf8_lossy(&o.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+                    .to_string(),
+                Err(e) => e.to_string(),
+            };
+            if std::env::var("GUIDER_REQUIRE_ONNX").is_ok_and(|v| v == "1") {
+                panic!("GUIDER_REQUIRE_ONNX=1 but Python's onnx/onnxruntime are missing: {why}");
+            }
+            eprintln!("notice: ONNX tests skipped (python3 -m pip install onnx onnxruntime==1.32.0 to run them): {why}");
+            None
+        }
+    }
+}
+
+fn python(args: &[&std::ffi::OsStr]) {
+    let o = Command::new("python3").args(args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn models(dir: &Path) -> PathBuf {
+    let script = crate::root().join("tests/onnx/make_models.py");
+    python(&[script.as_os_str(), dir.as_os_str()]);
+    dir.to_path_buf()
+}
+
+#[test]
+fn u2net_saliency_equals_python_onnxruntime_after_the_papers_post_processing() {
+    let Some(runtime) = python_runtime() else {
+        return;
+    };
+    let d = crate::tmp();
+    let dir = models(d.path());
+    let model_path = dir.join("u2net_tiny.onnx");
+    // A rendered 640 × 480 tabletop: not square, not the model's 320 × 320.
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let (w, h) = (r.rgb.width as usize, r.rgb.height as usize);
+    let flat: Vec<f32> = r
+        .rgb
+        .data
+        .iter()
+        .flat_map(|p| p.map(|c| c as f32))
+        .collect();
+    let img = d.path().join("rgb.npy");
+    guider::npy::write_f32_2d(&img, h, 3 * w, &flat).unwrap();
+    let want = d.path().join("s.npy");
+    python(&[
+        crate::root()
+            .join("tests/onnx/u2net_reference.py")
+            .as_os_str(),
+        model_path.as_os_str(),
+        img.as_os_str(),
+        want.as_os_str(),
+    ]);
+    let (rows, cols, reference) = guider::npy::read_f32_2d(&want).unwrap();
+    assert_eq!((rows, cols), (h, w));
+
+    // guider's pre-processing, inference and post-processing.
+    let mut model = OnnxModel::load(&model_path, runtime.to_str().unwrap()).unwrap();
+    let ((iw, ih), k) = guider_cues::saliency_u2net::layout(&model).unwrap();
+    assert_eq!(((iw, ih), k), ((320, 320), 0));
+    assert_eq!(model.outputs.len(), 7);
+    let x = preprocess(&r.rgb, iw, ih);
+    let outs = model.run(&[1, 3, ih as i64, iw as i64], x).unwrap();
+    assert_eq!(outs[0].0, vec![1, 1, 320, 320]);
+    let cfg = U2NetConfig {
+        model: model_path.display().to_string(),
+        ..Default::default()
+    };
+    let (s, b) = postprocess(&outs[0].1, 320, 320, w as u32, h as u32, &cfg);
+    let worst = s
+        .data
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "largest difference from Python: {worst}");
+    // The map varies (the fixed convolution sees the objects) and B is its top: S > 0.9.
+    let on = b.count();
+    assert!(on > 0 && on < w * h / 2, "{on} salient pixels");
+    let b_ref = reference.iter().filter(|&&v| v as f64 > 0.9).count();
+    assert!(
+        (on as i64 - b_ref as i64).abs() <= (w * h / 1000) as i64,
+        "{on} vs {b_ref}"
+    );
+
+    // The same through a config: `kind` swaps the cue and nothing else changes.
+    let cfg_file = d.path().join("onnx.toml");
+    std::fs::write(
+        &cfg_file,
+        format!(
+            "extends = \"{}\"\n[defaults]\nruntime = \"{}\"\n[stages.saliency]\nkind = \"saliency.u2net\"\nmodel = \"{}\"\n",
+            crate::root().join("configs/guider.toml").display(),
+            runtime.display(),
+            model_path.display()
+        ),
+    )
+    .unwrap();
+    let mut plan = guider::commands::load_plan(Some(&cfg_file)).unwrap();
+    let det = plan.detections.unwrap();
+    plan.retain_upstream_of(&[det]);
+    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
+        t_ns: 0,
+        rgb: r.rgb.clone(),
+        depth: r.depth.clone(),
+        intrinsics: cam.intrinsics,
+        pose: cam.pose,
+    });
+    let p = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let i = p.plan().stage_index("saliency").unwrap();
+    let h = p.handle(i);
+    let guider_core::Output::Saliency(m) = h.output() else {
+        panic!("no saliency output");
+    };
+    assert_eq!(m.s.data, s.data);
+    assert_eq!(m.b.data, b.data);
+}
+
+#[test]
+fn a_missing_model_or_runtime_is_one_line_and_exit_2() {
+    let d = crate::tmp();
+    let cfg = d.path().join("onnx.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "extends = \"{}\"\n[stages.saliency]\nkind = \"saliency.u2net\"\nmodel = \"nowhere/u2net.onnx\"\n",
+            crate::root().join("configs/guider.toml").display()
+        ),
+    )
+    .unwrap();
+    // `check` validates without the model.
+    let o = Command::new(env!("CARGO_BIN_EXE_guider"))
+        .arg("check")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Running names the missing file.
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    guider::io_vision::save_rgb_png(&d.path().join("rgb.png"), &r.rgb).unwrap();
+    guider::io_vision::save_depth_png(&d.path().join("depth.png"), &r.depth).unwrap();
+    guider::io_vision::save_camera_info(&d.path().join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
+    let run = |env: Option<(&str, &str)>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_guider"));
+        c.arg("perceive")
+            .arg("--rgb")
+            .arg(d.path().join("rgb.png"))
+            .arg("--depth")
+            .arg(d.path().join("depth.png"))
+            .arg("--camera")
+            .arg(d.path().join("camera.yaml"))
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(d.path().join("out"));
+        if let Some((k, v)) = env {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    };
+    let o = run(None);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("nowhere/u2net.onnx") && err.contains("no such file"),
+        "{err}"
+    );
+    // A named runtime that does not exist is reported, not replaced by another one.
+    let model = d.path().join("m.onnx");
+    std::fs::write(&model, b"not a model").unwrap();
+    std::fs::write(
+        &cfg,
+        format!(
+            "extends = \"{}\"\n[stages.saliency]\nkind = \"saliency.u2net\"\nmodel = \"{}\"\n",
+            crate::root().join("configs/guider.toml").display(),
+            model.display()
+        ),
+    )
+    .unwrap();
+    let o = run(Some(("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so")));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("/nonexistent/libonnxruntime.so")
+            && err.contains("ORT_DYLIB_PATH")
+            && err.contains("pip install onnxruntime"),
+        "{err}"
+    );
+}
