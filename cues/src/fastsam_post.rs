@@ -969,6 +969,9 @@ pub struct FastSamConfig {
     /// FastSAM-s / FastSAM-x ONNX export, relative to the config file; unit path; default
     /// `""` (must be set); any existing file.
     pub model: String,
+    /// The ONNX Runtime library; unit path; default `""` (ORT_DYLIB_PATH, then the usual
+    /// places: `onnx_runtime`).
+    pub runtime: String,
     /// Confidence threshold of the detector (kept when strictly above); unit 1; default 0.4
     /// (FastSAM `Inference.py --conf`); range [0, 1].
     pub conf: f64,
@@ -992,6 +995,7 @@ impl Default for FastSamConfig {
     fn default() -> Self {
         Self {
             model: String::new(),
+            runtime: String::new(),
             conf: 0.4,
             iou: 0.9,
             max_det: 100,
@@ -1026,9 +1030,17 @@ pub const PARAMS: &[ParamSpec] = &[
         key: "model",
         symbol: "-",
         unit: "path",
-        default: "\"\"",
-        range: "a FastSAM-s / FastSAM-x ONNX export (must be set)",
+        default: "(required)",
+        range: "a FastSAM-s / FastSAM-x ONNX export",
         doc: "FastSAM ONNX model, relative to the config file",
+    },
+    ParamSpec {
+        key: "runtime",
+        symbol: "-",
+        unit: "path",
+        default: "\"\"",
+        range: "libonnxruntime.so, or \"\" to search (ORT_DYLIB_PATH, Python site-packages)",
+        doc: "the ONNX Runtime library (≥ 1.31)",
     },
     ParamSpec {
         key: "conf",
@@ -1609,6 +1621,7 @@ mod tests {
             keys,
             [
                 "model",
+                "runtime",
                 "conf",
                 "iou",
                 "max_det",

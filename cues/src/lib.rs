@@ -30,6 +30,7 @@ pub mod saliency_fusion;
 pub mod saliency_spectral;
 pub mod saliency_u2net;
 pub mod scan_fusion;
+pub mod segment_fastsam;
 pub mod suction_feasibility;
 pub mod tcp_kinematics;
 pub mod tool;

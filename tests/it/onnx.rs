@@ -221,3 +221,98 @@ fn a_missing_model_or_runtime_is_one_line_and_exit_2() {
         "{err}"
     );
 }
+
+#[test]
+fn fastsam_post_processing_recovers_the_encoded_masks_through_the_runtime() {
+    let Some(runtime) = python_runtime() else {
+        return;
+    };
+    let d = crate::tmp();
+    let dir = models(d.path());
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("fastsam_tiny.json")).unwrap())
+            .unwrap();
+    let (w, h) = (
+        truth["image"]["width"].as_u64().unwrap() as u32,
+        truth["image"]["height"].as_u64().unwrap() as u32,
+    );
+    // A 500 × 300 image through a 320 × 320 model input (letterboxed).
+    let mut model =
+        OnnxModel::load(&dir.join("fastsam_tiny.onnx"), runtime.to_str().unwrap()).unwrap();
+    assert_eq!(model.inputs[0].shape, vec![1, 3, 320, 320]);
+    use guider_cues::fastsam_post::{
+        fill_input, letterbox, postprocess, select_prompted, FastSamConfig,
+    };
+    let lb = letterbox(w, h, 320, 320).unwrap();
+    assert_eq!((lb.pad_x, lb.pad_y, lb.new_w, lb.new_h), (0, 64, 320, 192));
+    let img = guider_core::vision::RgbImage {
+        width: w,
+        height: h,
+        data: vec![[90, 120, 150]; (w * h) as usize],
+    };
+    let x = fill_input(&img, &lb, 320, 320).unwrap();
+    let outs = model.run(&[1, 3, 320, 320], x).unwrap();
+    let shape = |s: &[i64]| -> Vec<usize> { s.iter().map(|&v| v as usize).collect() };
+    // conf 0.25 lets the low-confidence mask reach the paper's τ_conf = 0.4 filter.
+    let cfg = FastSamConfig {
+        model: "fastsam_tiny.onnx".into(),
+        conf: 0.25,
+        ..Default::default()
+    };
+    let dets = postprocess(
+        &outs[0].1,
+        &shape(&outs[0].0),
+        &outs[1].1,
+        &shape(&outs[1].0),
+        320,
+        320,
+        w,
+        h,
+        &cfg,
+    )
+    .unwrap();
+    for m in truth["masks"].as_array().unwrap() {
+        let expected = m["expected"].as_str().unwrap();
+        let p = m["prompt_inside"].as_array().unwrap();
+        let prompt = [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()];
+        let ins = select_prompted(dets.clone(), &[prompt], w, h, 0.25, 0.4);
+        let r: Vec<u32> = m["rect_image"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as u32)
+            .collect();
+        let rect = |u: u32, v: u32| u >= r[0] && u < r[2] && v >= r[1] && v < r[3];
+        let name = m["name"].as_str().unwrap();
+        match expected {
+            "kept" => {
+                // Exactly the encoded rectangle, and F is it (the only candidate for this prompt
+                // besides the whole-image mask, which the area filter drops).
+                let kept: Vec<_> = ins.masks.iter().filter(|i| i.kept).collect();
+                assert_eq!(kept.len(), 1, "{name}");
+                for v in 0..h {
+                    for u in 0..w {
+                        assert_eq!(
+                            kept[0].mask.data[(v * w + u) as usize],
+                            rect(u, v),
+                            "{name} at ({u}, {v})"
+                        );
+                    }
+                }
+                assert_eq!(
+                    ins.merged.count(),
+                    m["pixels"].as_u64().unwrap() as usize,
+                    "{name}"
+                );
+            }
+            _ => {
+                // A candidate that the paper's filters drop: nothing reaches F.
+                assert!(ins.masks.iter().all(|i| !i.kept), "{name}: {expected}");
+                assert_eq!(ins.merged.count(), 0, "{name}");
+            }
+        }
+    }
+    // A prompt outside every mask selects none (the whole-image mask is dropped by area).
+    let ins = select_prompted(dets, &[[5.0, 295.0]], w, h, 0.25, 0.4);
+    assert_eq!(ins.merged.count(), 0);
+}

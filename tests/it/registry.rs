@@ -34,6 +34,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "perc.saliency_ft",
         "perc.saliency_fusion",
         "saliency.u2net",
+        "segment.fastsam",
     ];
     assert_eq!(names, expected);
 }

@@ -1,0 +1,142 @@
+//! `segment.fastsam`: the paper's prompted instance segmentation, FastSAM through ONNX Runtime
+//! (paper §"Prompted Segmentation with FastSAM"; issue 7, item 3), with the output contract of the
+//! classical cue (`perc.prompted_segmentation`): per projected cluster centroid, the candidate
+//! masks, the paper's filters (area over 25 % of the image, confidence below τ_conf = 0.4), and
+//! their OR-merge F.
+//!
+//! This file is the thin adapter: the model is opened at setup; each snapshot is letterboxed into
+//! the model's input (its size read from the model), run, and handed to the post-processing of
+//! [`crate::fastsam_post`] (decoding, NMS, mask assembly, prompt selection), where every step and
+//! the FastSAM defaults it follows are documented.
+
+use guider_core::ParamError;
+
+use crate::fastsam_post::{
+    fill_input, letterbox, postprocess, select_prompted, FastSamConfig, PARAMS,
+};
+use crate::onnx_runtime::OnnxModel;
+
+struct FastSamStage {
+    cfg: FastSamConfig,
+    model: Option<OnnxModel>,
+    out: Option<guider_core::perception::Instances>,
+}
+
+fn stage_err(e: impl std::fmt::Display) -> guider_core::StageError {
+    guider_core::StageError::msg(e.to_string())
+}
+
+impl FastSamStage {
+    /// The model and its input size (W, H) from its first input `[1, 3, H, W]` (640 when
+    /// dynamic, FastSAM's export size).
+    fn model(&mut self) -> Result<(&mut OnnxModel, (u32, u32)), guider_core::StageError> {
+        if self.model.is_none() {
+            let m = OnnxModel::load(std::path::Path::new(&self.cfg.model), &self.cfg.runtime)
+                .map_err(stage_err)?;
+            if m.outputs.len() < 2 {
+                return Err(stage_err(format!(
+                    "{}: {} output(s): expected FastSAM's output0 [1, 37, N] and output1 [1, 32, h, w]",
+                    self.cfg.model,
+                    m.outputs.len()
+                )));
+            }
+            self.model = Some(m);
+        }
+        let m = self.model.as_mut().expect("loaded above");
+        let s = m
+            .inputs
+            .first()
+            .map(|p| p.shape.clone())
+            .unwrap_or_default();
+        if s.len() != 4 {
+            return Err(stage_err(format!(
+                "{}: input is {s:?}: expected [1, 3, H, W]",
+                m.path.display()
+            )));
+        }
+        let dim = |d: i64| if d > 0 { d as u32 } else { 640 };
+        let size = (dim(s[3]), dim(s[2]));
+        Ok((m, size))
+    }
+}
+
+impl guider_core::Cue for FastSamStage {
+    fn setup(
+        &mut self,
+        _ctx: &guider_core::SetupContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        self.model().map(|_| ())
+    }
+    fn evaluate(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
+        let snap = ctx.snapshot()?;
+        let clusters = ctx.inputs.cloud("clusters")?;
+        let to_cam = snap.pose.inverse();
+        let prompts: Vec<[f64; 2]> = clusters
+            .centroids
+            .iter()
+            .filter_map(|&c| {
+                snap.intrinsics
+                    .project(guider_core::vision::transform(&to_cam, c))
+            })
+            .collect();
+        let cfg = self.cfg.clone();
+        let (w, h) = (snap.rgb.width, snap.rgb.height);
+        let (model, (iw, ih)) = self.model()?;
+        let lb = letterbox(w, h, iw, ih).map_err(stage_err)?;
+        let x = fill_input(&snap.rgb, &lb, iw, ih).map_err(stage_err)?;
+        let outs = model
+            .run(&[1, 3, ih as i64, iw as i64], x)
+            .map_err(stage_err)?;
+        let shape = |s: &[i64]| -> Vec<usize> { s.iter().map(|&d| d.max(0) as usize).collect() };
+        let (s0, o0) = &outs[0];
+        let (s1, o1) = &outs[1];
+        let dets =
+            postprocess(o0, &shape(s0), o1, &shape(s1), iw, ih, w, h, &cfg).map_err(stage_err)?;
+        self.out = Some(select_prompted(
+            dets,
+            &prompts,
+            w,
+            h,
+            cfg.max_area_fraction,
+            cfg.tau_conf,
+        ));
+        Ok(())
+    }
+    fn evidence(&self) -> guider_core::Output<'_> {
+        match &self.out {
+            Some(s) => guider_core::Output::Instances(s),
+            None => guider_core::Output::Deferred,
+        }
+    }
+}
+
+fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
+    let cfg: FastSamConfig = guider_core::params::parse(t)?;
+    cfg.validate()?;
+    Ok(guider_core::Stage::Cue(Box::new(FastSamStage {
+        cfg,
+        model: None,
+        out: None,
+    })))
+}
+
+guider_core::inventory::submit! {
+    guider_core::PluginSpec {
+        name: "segment.fastsam",
+        description: "FastSAM through ONNX Runtime: every mask holding a projected cluster centroid, masks over 25 % of the image or below τ_conf dropped, the rest OR-merged into F",
+        paper: "Prompted Segmentation with FastSAM (area > 25 % and confidence < τ_conf = 0.4 dropped; F = OR of the rest)",
+        params: PARAMS,
+        inputs: &[guider_core::PortSpec {
+            name: "clusters",
+            kind: guider_core::PortKind::Cloud,
+            many: false,
+            doc: "the clustered cloud; its centroids, projected to pixels, are the prompts",
+        }],
+        output: guider_core::PortKind::Instances,
+        build,
+        module: module_path!(),
+    }
+}
