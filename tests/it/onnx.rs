@@ -316,3 +316,121 @@ fn fastsam_post_processing_recovers_the_encoded_masks_through_the_runtime() {
     let ins = select_prompted(dets, &[[5.0, 295.0]], w, h, 0.25, 0.4);
     assert_eq!(ins.merged.count(), 0);
 }
+
+#[test]
+fn both_learned_cues_run_in_the_pipeline_from_a_config() {
+    let Some(runtime) = python_runtime() else {
+        return;
+    };
+    let d = crate::tmp();
+    let dir = models(d.path());
+    let cfg_file = d.path().join("onnx.toml");
+    // configs/guider-onnx.toml with the tiny models in place of the user's exports.
+    std::fs::write(
+        &cfg_file,
+        format!(
+            "extends = \"{}\"\n[defaults]\nruntime = \"{}\"\n[stages.saliency]\nmodel = \"{}\"\n[stages.instances]\nmodel = \"{}\"\n",
+            crate::root().join("configs/guider-onnx.toml").display(),
+            runtime.display(),
+            dir.join("u2net_tiny.onnx").display(),
+            dir.join("fastsam_tiny.onnx").display()
+        ),
+    )
+    .unwrap();
+    let mut plan = guider::commands::load_plan(Some(&cfg_file)).unwrap();
+    let det = plan.detections.unwrap();
+    plan.retain_upstream_of(&[det]);
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
+        t_ns: 0,
+        rgb: r.rgb.clone(),
+        depth: r.depth.clone(),
+        intrinsics: cam.intrinsics,
+        pose: cam.pose,
+    });
+    let p = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let i = p.plan().stage_index("instances").unwrap();
+    assert_eq!(p.plan().stages[i].spec.name, "segment.fastsam");
+    let h = p.handle(i);
+    let guider_core::Output::Instances(ins) = h.output() else {
+        panic!("no instance masks");
+    };
+    // One prompt per cluster centroid in view; F is exactly the OR of the kept masks, and no kept
+    // mask breaks the paper's filters.
+    assert!(!ins.prompts.is_empty());
+    let mut f = guider_core::vision::Mask::empty(640, 480);
+    for m in ins.masks.iter().filter(|m| m.kept) {
+        assert!(m.confidence >= 0.4 && m.mask.count() <= 640 * 480 / 4);
+        for (a, &b) in f.data.iter_mut().zip(&m.mask.data) {
+            *a |= b;
+        }
+    }
+    assert_eq!(f.data, ins.merged.data);
+}
+
+/// `cargo test --release --test it onnx_timing -- --ignored --nocapture`: one inference of each
+/// tiny model and the post-processing alone (docs/performance.md).
+#[test]
+#[ignore]
+fn onnx_timing() {
+    let Some(runtime) = python_runtime() else {
+        return;
+    };
+    let d = crate::tmp();
+    let dir = models(d.path());
+    let rt = runtime.to_str().unwrap();
+    let time = |f: &mut dyn FnMut()| {
+        let mut v: Vec<f64> = (0..15)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                f();
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[7]
+    };
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let mut u2 = OnnxModel::load(&dir.join("u2net_tiny.onnx"), rt).unwrap();
+    let x = preprocess(&r.rgb, 320, 320);
+    let out = u2.run(&[1, 3, 320, 320], x.clone()).unwrap();
+    let cfg = U2NetConfig {
+        model: "m".into(),
+        ..Default::default()
+    };
+    let pre = time(&mut || drop(preprocess(&r.rgb, 320, 320)));
+    let inf = time(&mut || drop(u2.run(&[1, 3, 320, 320], x.clone()).unwrap()));
+    let post = time(&mut || drop(postprocess(&out[0].1, 320, 320, 640, 480, &cfg)));
+    println!("u2net_tiny 640x480: preprocess {pre:.2} ms, inference {inf:.2} ms, postprocess {post:.2} ms");
+    use guider_cues::fastsam_post::{fill_input, letterbox, postprocess as fpost, FastSamConfig};
+    let mut fs = OnnxModel::load(&dir.join("fastsam_tiny.onnx"), rt).unwrap();
+    let lb = letterbox(640, 480, 320, 320).unwrap();
+    let x = fill_input(&r.rgb, &lb, 320, 320).unwrap();
+    let out = fs.run(&[1, 3, 320, 320], x.clone()).unwrap();
+    let fcfg = FastSamConfig {
+        model: "m".into(),
+        ..Default::default()
+    };
+    let shape = |s: &[i64]| -> Vec<usize> { s.iter().map(|&v| v as usize).collect() };
+    let pre = time(&mut || drop(fill_input(&r.rgb, &lb, 320, 320).unwrap()));
+    let inf = time(&mut || drop(fs.run(&[1, 3, 320, 320], x.clone()).unwrap()));
+    let post = time(&mut || {
+        drop(
+            fpost(
+                &out[0].1,
+                &shape(&out[0].0),
+                &out[1].1,
+                &shape(&out[1].0),
+                320,
+                320,
+                640,
+                480,
+                &fcfg,
+            )
+            .unwrap(),
+        )
+    });
+    println!("fastsam_tiny 640x480: letterbox+input {pre:.2} ms, inference {inf:.2} ms, postprocess {post:.2} ms");
+}
