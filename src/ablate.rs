@@ -308,28 +308,13 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
             });
         }
     }
-    let mut csv = String::from(
-        "variant,task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs,ci_lo,ci_hi\n",
-    );
+    let mut csv = format!("variant,{},ci_lo,ci_hi\n", crate::evaluate::SUMMARY_HEADER);
     let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     for r in &table {
-        let s = &r.summary;
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{}\n",
             csv_name(&r.variant),
-            s.task,
-            s.phase,
-            s.metric,
-            s.method_a,
-            s.method_b,
-            s.a.median,
-            s.a.mad,
-            s.b.median,
-            s.b.mad,
-            s.n,
-            opt(s.p2),
-            opt(s.p1),
-            opt(s.r_bs),
+            crate::evaluate::summary_fields(&r.summary),
             opt(r.ci.map(|c| c.lower)),
             opt(r.ci.map(|c| c.upper)),
         );

@@ -147,27 +147,9 @@ pub fn evaluate(
     let f = out.join("trials.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
     let summary = summarise(&rows);
-    let mut csv = String::from(
-        "task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs\n",
-    );
+    let mut csv = format!("{SUMMARY_HEADER}\n");
     for s in &summary {
-        let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-        csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            s.task,
-            s.phase,
-            s.metric,
-            s.method_a,
-            s.method_b,
-            s.a.median,
-            s.a.mad,
-            s.b.median,
-            s.b.mad,
-            s.n,
-            opt(s.p2),
-            opt(s.p1),
-            opt(s.r_bs)
-        );
+        csv += &format!("{}\n", summary_fields(s));
     }
     let f = out.join("summary.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
@@ -175,6 +157,32 @@ pub fn evaluate(
     let f = out.join("table.md");
     std::fs::write(&f, &table).map_err(out_err(&f))?;
     Ok(table)
+}
+
+/// The header of `summary.csv`.
+pub const SUMMARY_HEADER: &str =
+    "task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs";
+
+/// A row of `summary.csv` as its comma-separated fields (no newline); an absent statistic is
+/// an empty field.
+pub fn summary_fields(s: &SummaryRow) -> String {
+    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.task,
+        s.phase,
+        s.metric,
+        s.method_a,
+        s.method_b,
+        s.a.median,
+        s.a.mad,
+        s.b.median,
+        s.b.mad,
+        s.n,
+        opt(s.p2),
+        opt(s.p1),
+        opt(s.r_bs)
+    )
 }
 
 /// One row of `summary.csv`.

@@ -1034,14 +1034,7 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "a FastSAM-s / FastSAM-x ONNX export",
         doc: "FastSAM ONNX model, relative to the config file",
     },
-    ParamSpec {
-        key: "runtime",
-        symbol: "-",
-        unit: "path",
-        default: "\"\"",
-        range: "libonnxruntime.so, or \"\" to search (ORT_DYLIB_PATH, Python site-packages)",
-        doc: "the ONNX Runtime library (≥ 1.31)",
-    },
+    crate::onnx_runtime::RUNTIME_PARAM,
     ParamSpec {
         key: "conf",
         symbol: "-",

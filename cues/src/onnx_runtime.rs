@@ -19,6 +19,16 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+/// The `runtime` key every ONNX cue takes (give it once with `[defaults] runtime = "..."`).
+pub const RUNTIME_PARAM: guider_core::ParamSpec = guider_core::ParamSpec {
+    key: "runtime",
+    symbol: "-",
+    unit: "path",
+    default: "\"\"",
+    range: "libonnxruntime.so, or \"\" to search (ORT_DYLIB_PATH, Python site-packages)",
+    doc: "the ONNX Runtime library (≥ 1.31)",
+};
+
 /// Why an ONNX model cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

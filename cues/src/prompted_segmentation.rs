@@ -593,6 +593,24 @@ pub fn segment(
     Ok(Segmentation { masks, f })
 }
 
+/// The prompts of a clustered cloud: its centroids (base frame) projected into the snapshot's
+/// image, `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)` in the camera frame; centroids behind the
+/// camera give none. Shared by every prompted segmentation cue.
+pub fn prompts_of(
+    clusters: &guider_core::perception::PointCloud,
+    snap: &guider_core::perception::Snapshot,
+) -> Vec<[f64; 2]> {
+    let to_cam = snap.pose.inverse();
+    clusters
+        .centroids
+        .iter()
+        .filter_map(|&c| {
+            snap.intrinsics
+                .project(guider_core::vision::transform(&to_cam, c))
+        })
+        .collect()
+}
+
 /// `perc.prompted_segmentation`: one mask and confidence per projected cluster centroid, filtered
 /// and OR-merged into F.
 struct SegmentationStage {
@@ -607,15 +625,7 @@ impl guider_core::Cue for SegmentationStage {
     ) -> Result<(), guider_core::StageError> {
         let snap = ctx.snapshot()?;
         let clusters = ctx.inputs.cloud("clusters")?;
-        let to_cam = snap.pose.inverse();
-        let prompts: Vec<[f64; 2]> = clusters
-            .centroids
-            .iter()
-            .filter_map(|&c| {
-                snap.intrinsics
-                    .project(guider_core::vision::transform(&to_cam, c))
-            })
-            .collect();
+        let prompts = prompts_of(clusters, snap);
         let plane = clusters
             .plane
             .and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());

@@ -84,14 +84,7 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "an ONNX file (required)",
         doc: "the U²-Net export (u2net or u2netp; input 1×3×H×W, first output d0 1×1×H×W)",
     },
-    ParamSpec {
-        key: "runtime",
-        symbol: "-",
-        unit: "path",
-        default: "\"\"",
-        range: "libonnxruntime.so, or \"\" to search (ORT_DYLIB_PATH, Python site-packages)",
-        doc: "the ONNX Runtime library (≥ 1.31)",
-    },
+    crate::onnx_runtime::RUNTIME_PARAM,
     ParamSpec {
         key: "tau",
         symbol: "τ",

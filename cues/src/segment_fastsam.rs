@@ -72,16 +72,7 @@ impl guider_core::Cue for FastSamStage {
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         let snap = ctx.snapshot()?;
-        let clusters = ctx.inputs.cloud("clusters")?;
-        let to_cam = snap.pose.inverse();
-        let prompts: Vec<[f64; 2]> = clusters
-            .centroids
-            .iter()
-            .filter_map(|&c| {
-                snap.intrinsics
-                    .project(guider_core::vision::transform(&to_cam, c))
-            })
-            .collect();
+        let prompts = crate::prompted_segmentation::prompts_of(ctx.inputs.cloud("clusters")?, snap);
         let cfg = self.cfg.clone();
         let (w, h) = (snap.rgb.width, snap.rgb.height);
         let (model, (iw, ih)) = self.model()?;

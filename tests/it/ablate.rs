@@ -4,21 +4,6 @@
 
 use std::path::Path;
 
-fn short_trials(dir: &Path) {
-    std::fs::create_dir_all(dir).unwrap();
-    let world = guider_sim::defaults::warehouse().unwrap();
-    let task = guider_sim::defaults::task("T1").unwrap();
-    let cfg = guider_sim::SimConfig {
-        image_downscale: 4,
-        ..Default::default()
-    };
-    for k in [1u32, 5] {
-        let style = guider_sim::Style::participant(k, 0).unwrap();
-        let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
-        guider::record::write_trial(&t, &dir.join(format!("P{k}_T1.mcap"))).unwrap();
-    }
-}
-
 /// `variant,participant,...` rows of ablate's trials.csv for one variant, without the name.
 fn arm_rows(trials_csv: &str, variant: &str) -> Vec<String> {
     trials_csv
@@ -51,7 +36,7 @@ fn evaluate_rows(trials: &Path, config: Option<&Path>, out: &Path) -> Vec<String
 fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
     let d = crate::tmp();
     let trials = d.path().join("trials");
-    short_trials(&trials);
+    crate::short_trials(&trials);
     let abl = crate::root().join("configs/ablations");
     // A sweep that includes the base's value: that variant must equal the base to the bit.
     let sweep = d.path().join("r.toml");

@@ -7,18 +7,7 @@ use guider::evaluate::{summarise, TrialRow};
 fn evaluate_twice_gives_identical_files() {
     let d = crate::tmp();
     let trials = d.path().join("trials");
-    std::fs::create_dir_all(&trials).unwrap();
-    let world = guider_sim::defaults::warehouse().unwrap();
-    let task = guider_sim::defaults::task("T1").unwrap();
-    let cfg = guider_sim::SimConfig {
-        image_downscale: 4,
-        ..Default::default()
-    };
-    for k in [1u32, 5] {
-        let style = guider_sim::Style::participant(k, 0).unwrap();
-        let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
-        guider::record::write_trial(&t, &trials.join(format!("P{k}_T1.mcap"))).unwrap();
-    }
+    crate::short_trials(&trials);
     let read = |out: &std::path::Path| {
         ["trials.csv", "summary.csv", "table.md"].map(|f| std::fs::read(out.join(f)).unwrap())
     };

@@ -28,3 +28,20 @@ pub fn tmp() -> tempfile::TempDir {
 pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// Simulates short T1 trials (images downscaled 4×) for participants 1 and 5 into `dir`
+/// (`P<k>_T1.mcap`).
+pub fn short_trials(dir: &std::path::Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    let world = guider_sim::defaults::warehouse().unwrap();
+    let task = guider_sim::defaults::task("T1").unwrap();
+    let cfg = guider_sim::SimConfig {
+        image_downscale: 4,
+        ..Default::default()
+    };
+    for k in [1u32, 5] {
+        let style = guider_sim::Style::participant(k, 0).unwrap();
+        let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
+        guider::record::write_trial(&t, &dir.join(format!("P{k}_T1.mcap"))).unwrap();
+    }
+}

@@ -47,6 +47,34 @@ fn python(args: &[&std::ffi::OsStr]) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// The rendered five-object scene (640 × 480, no depth noise) and its snapshot.
+fn rendered() -> (
+    guider_render::Rendered,
+    std::sync::Arc<guider_core::perception::Snapshot>,
+) {
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
+        t_ns: 0,
+        rgb: r.rgb.clone(),
+        depth: r.depth.clone(),
+        intrinsics: cam.intrinsics,
+        pose: cam.pose,
+    });
+    (r, snap)
+}
+
+/// Perception only (the object list's upstream) of a config on a snapshot.
+fn perceive(
+    config: &Path,
+    snap: std::sync::Arc<guider_core::perception::Snapshot>,
+) -> guider_core::Pipeline {
+    let mut plan = guider::commands::load_plan(Some(config)).unwrap();
+    let det = plan.detections.unwrap();
+    plan.retain_upstream_of(&[det]);
+    guider::perceive::run_snapshot(plan, snap).unwrap()
+}
+
 fn models(dir: &Path) -> PathBuf {
     let script = crate::root().join("tests/onnx/make_models.py");
     python(&[script.as_os_str(), dir.as_os_str()]);
@@ -62,8 +90,7 @@ fn u2net_saliency_equals_python_onnxruntime_after_the_papers_post_processing() {
     let dir = models(d.path());
     let model_path = dir.join("u2net_tiny.onnx");
     // A rendered 640 × 480 tabletop: not square, not the model's 320 × 320.
-    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
-    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let (r, snap) = rendered();
     let (w, h) = (r.rgb.width as usize, r.rgb.height as usize);
     let flat: Vec<f32> = r
         .rgb
@@ -126,17 +153,7 @@ fn u2net_saliency_equals_python_onnxruntime_after_the_papers_post_processing() {
         ),
     )
     .unwrap();
-    let mut plan = guider::commands::load_plan(Some(&cfg_file)).unwrap();
-    let det = plan.detections.unwrap();
-    plan.retain_upstream_of(&[det]);
-    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
-        t_ns: 0,
-        rgb: r.rgb.clone(),
-        depth: r.depth.clone(),
-        intrinsics: cam.intrinsics,
-        pose: cam.pose,
-    });
-    let p = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let p = perceive(&cfg_file, snap);
     let i = p.plan().stage_index("saliency").unwrap();
     let h = p.handle(i);
     let guider_core::Output::Saliency(m) = h.output() else {
@@ -337,19 +354,7 @@ fn both_learned_cues_run_in_the_pipeline_from_a_config() {
         ),
     )
     .unwrap();
-    let mut plan = guider::commands::load_plan(Some(&cfg_file)).unwrap();
-    let det = plan.detections.unwrap();
-    plan.retain_upstream_of(&[det]);
-    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
-    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
-    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
-        t_ns: 0,
-        rgb: r.rgb.clone(),
-        depth: r.depth.clone(),
-        intrinsics: cam.intrinsics,
-        pose: cam.pose,
-    });
-    let p = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let p = perceive(&cfg_file, rendered().1);
     let i = p.plan().stage_index("instances").unwrap();
     assert_eq!(p.plan().stages[i].spec.name, "segment.fastsam");
     let h = p.handle(i);
@@ -391,8 +396,7 @@ fn onnx_timing() {
         v.sort_by(f64::total_cmp);
         v[7]
     };
-    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
-    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    let (r, _) = rendered();
     let mut u2 = OnnxModel::load(&dir.join("u2net_tiny.onnx"), rt).unwrap();
     let x = preprocess(&r.rgb, 320, 320);
     let out = u2.run(&[1, 3, 320, 320], x.clone()).unwrap();
