@@ -177,14 +177,20 @@ pub fn estimate_normals(
     let computed: Vec<[f64; 3]> = match CellGrid::new(&finite, cfg.radius) {
         Some(grid) => finite
             .par_iter()
-            .map_init(Vec::new, |scratch, p| {
-                let neighbours: Vec<[f64; 3]> = grid
-                    .nearest_within(&finite, *p, k.get(), cfg.radius, scratch)
-                    .iter()
-                    .map(|&j| finite[j as usize])
-                    .collect();
-                point_normal(*p, &neighbours, camera_position)
-            })
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(scratch, neighbours), p| {
+                    grid.nearest_points_within(
+                        &finite,
+                        *p,
+                        k.get(),
+                        cfg.radius,
+                        scratch,
+                        neighbours,
+                    );
+                    point_normal(*p, neighbours, camera_position)
+                },
+            )
             .collect(),
         None => {
             // Coordinates beyond the grid's packed range: the kd-tree.
@@ -230,7 +236,40 @@ struct CellGrid {
     /// Point indices sorted by cell key (then index).
     order: Vec<u32>,
     /// Cell key → range in `order`.
-    cells: std::collections::HashMap<u64, (u32, u32)>,
+    cells: std::collections::HashMap<u64, (u32, u32), BuildKeyHasher>,
+}
+
+/// A multiplicative hash of the packed cell keys (lookups only; the map is never iterated).
+/// About five times cheaper than the default SipHash on the 27 lookups of every query.
+#[derive(Debug, Clone, Copy, Default)]
+struct BuildKeyHasher;
+
+/// The hasher of [`BuildKeyHasher`].
+#[derive(Debug, Clone, Copy, Default)]
+struct KeyHasher(u64);
+
+impl std::hash::BuildHasher for BuildKeyHasher {
+    type Hasher = KeyHasher;
+    fn build_hasher(&self) -> KeyHasher {
+        KeyHasher(0)
+    }
+}
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        // Fibonacci hashing, the high bits folded down (hashbrown uses the top 7 and the low
+        // bits).
+        let h = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^ (h >> 29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8 | b as u64).wrapping_mul(0x100_0000_01B3);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 ^= v;
+    }
 }
 
 impl CellGrid {
@@ -291,8 +330,25 @@ impl CellGrid {
         Self::pack(self.cell_of(p))
     }
 
+    /// The at most `k` points nearest to `q` within `radius` (inclusive) into `out`, nearest
+    /// first, ties to the lower index (see [`CellGrid::nearest_within`]).
+    fn nearest_points_within(
+        &self,
+        points: &[[f64; 3]],
+        q: [f64; 3],
+        k: usize,
+        radius: f64,
+        scratch: &mut Vec<(u64, u32)>,
+        out: &mut Vec<[f64; 3]>,
+    ) {
+        self.search(points, q, k, radius, scratch);
+        out.clear();
+        out.extend(scratch.iter().take(k).map(|&(_, j)| points[j as usize]));
+    }
+
     /// The indices of the at most `k` points nearest to `q` within `radius` (inclusive), nearest
     /// first, ties to the lower index. `q` must lie in the grid's range (every point does).
+    #[cfg(test)]
     fn nearest_within(
         &self,
         points: &[[f64; 3]],
@@ -301,6 +357,20 @@ impl CellGrid {
         radius: f64,
         scratch: &mut Vec<(u64, u32)>,
     ) -> Vec<u32> {
+        self.search(points, q, k, radius, scratch);
+        scratch.iter().take(k).map(|&(_, j)| j).collect()
+    }
+
+    /// Leaves in `scratch` the points within `radius` of `q` as (squared-distance bits, index),
+    /// the `k` nearest first in ascending order (the rest after them, unordered).
+    fn search(
+        &self,
+        points: &[[f64; 3]],
+        q: [f64; 3],
+        k: usize,
+        radius: f64,
+        scratch: &mut Vec<(u64, u32)>,
+    ) {
         scratch.clear();
         let r2 = radius * radius;
         let c = self.cell_of(&q);
@@ -326,8 +396,14 @@ impl CellGrid {
                 }
             }
         }
-        scratch.sort_unstable();
-        scratch.iter().take(k).map(|&(_, j)| j).collect()
+        // Entries are distinct (one per index): ordering the k smallest gives the same prefix
+        // as sorting all.
+        if scratch.len() > k && k > 0 {
+            scratch.select_nth_unstable(k - 1);
+            scratch[..k].sort_unstable();
+        } else {
+            scratch.sort_unstable();
+        }
     }
 }
 
