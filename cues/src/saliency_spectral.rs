@@ -274,7 +274,9 @@ fn frequency_tuned(rgb: &RgbImage) -> Vec<f64> {
         *m /= n.max(1) as f64;
     }
     let blurred: Vec<Vec<f64>> = ch.par_iter().map(|c| binomial_blur(c, w, h)).collect();
+    // Per pixel, in parallel (each value depends on its pixel only).
     (0..n)
+        .into_par_iter()
         .map(|i| {
             let d: f64 = (0..3).map(|k| (mean[k] - blurred[k][i]).powi(2)).sum();
             d.sqrt()
@@ -304,9 +306,10 @@ fn depth_contrast(depth: &DepthImage, r: u32) -> Vec<f64> {
     }
     let r = r as usize;
     let mut out = vec![0.0; w * h];
-    for y in 0..h {
+    // Rows in parallel (each value depends on its pixel's window only).
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
-        for x in 0..w {
+        for (x, o) in row.iter_mut().enumerate() {
             let d = depth.mm[y * w + x];
             if d == 0 {
                 continue;
@@ -316,10 +319,10 @@ fn depth_contrast(depth: &DepthImage, r: u32) -> Vec<f64> {
             let s = sum[at(y1, x1)] - sum[at(y0, x1)] - sum[at(y1, x0)] + sum[at(y0, x0)];
             let c = cnt[at(y1, x1)] + cnt[at(y0, x0)] - cnt[at(y0, x1)] - cnt[at(y1, x0)];
             if c > 0 {
-                out[y * w + x] = (s / c as f64 - d as f64 / 1000.0).max(0.0);
+                *o = (s / c as f64 - d as f64 / 1000.0).max(0.0);
             }
         }
-    }
+    });
     out
 }
 
@@ -571,6 +574,41 @@ mod tests {
             saliency(&img, None, &cfg),
             Err(SaliencyError::MissingDepth(1.0))
         );
+    }
+
+    #[test]
+    fn same_map_on_one_thread_and_many() {
+        // Colour and depth both vary per pixel; the rows run in parallel, the means in order.
+        let (w, h) = (97u32, 61u32);
+        let img = image(w, h, |u, v| {
+            [(u * 7 + v) as u8, (v * 13) as u8, ((u * v) % 251) as u8]
+        });
+        let depth = DepthImage {
+            width: w,
+            height: h,
+            mm: (0..w * h)
+                .map(|i| {
+                    if i % 17 == 0 {
+                        0
+                    } else {
+                        800 + (i * 37 % 400) as u16
+                    }
+                })
+                .collect(),
+        };
+        let cfg = SpectralSaliencyConfig {
+            depth_weight: 0.5,
+            depth_window: 5,
+            ..Default::default()
+        };
+        let many = saliency(&img, Some(&depth), &cfg).unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| saliency(&img, Some(&depth), &cfg).unwrap());
+        assert_eq!(many, one);
+        assert!(many.s.data.iter().any(|&v| v > 0.5));
     }
 
     #[test]
