@@ -27,7 +27,7 @@ use guider_core::Plan;
 use rayon::prelude::*;
 
 use crate::commands::{out_err, registry, CliError};
-use crate::evaluate::{paired_values, participant_number, summarise_against, trial_rows, TrialRow};
+use crate::evaluate::{paired_values, summarise_against, trial_rows, TrialRow};
 use crate::recording::read_recording;
 use crate::recording::Recording;
 use crate::replay::{record_detections, replay_plan, score};
@@ -165,13 +165,8 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     let bar = crate::commands::progress_bar(
         reads.len() + percepts.len() + jobs.len(),
         "ablate",
+        "(reads, perceptions, replays)",
         args.progress,
-    );
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "ablate {bar:30} {pos}/{len} (reads, perceptions, replays) {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
 
     let recordings: Vec<Arc<Recording>> = reads
@@ -242,13 +237,7 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
         per_arm[k].extend(r);
     }
     for rows in &mut per_arm {
-        rows.sort_by(|a, b| {
-            participant_number(&a.participant)
-                .cmp(&participant_number(&b.participant))
-                .then(a.participant.cmp(&b.participant))
-                .then(a.task.cmp(&b.task))
-                .then(a.phase.cmp(b.phase))
-        });
+        rows.sort_by(crate::evaluate::trial_order);
     }
 
     // 4. Per-trial rows of every arm.

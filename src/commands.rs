@@ -78,8 +78,9 @@ pub fn registry() -> Result<&'static Registry, CliError> {
     Registry::global().map_err(CliError::Usage)
 }
 
-/// A progress bar on stderr for `len` trials, labelled `what` (hidden when `show` is false).
-pub fn progress_bar(len: usize, what: &str, show: bool) -> indicatif::ProgressBar {
+/// A progress bar on stderr for `len` jobs, labelled `what` and counted in `unit` (hidden when
+/// `show` is false).
+pub fn progress_bar(len: usize, what: &str, unit: &str, show: bool) -> indicatif::ProgressBar {
     let bar = if show {
         indicatif::ProgressBar::new(len as u64)
     } else {
@@ -87,7 +88,7 @@ pub fn progress_bar(len: usize, what: &str, show: bool) -> indicatif::ProgressBa
     };
     bar.set_style(
         indicatif::ProgressStyle::with_template(&format!(
-            "{what} {{bar:30}} {{pos}}/{{len}} trials"
+            "{what} {{bar:30}} {{pos}}/{{len}} {unit}"
         ))
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );

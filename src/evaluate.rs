@@ -36,6 +36,16 @@ pub fn participant_number(p: &str) -> u64 {
     p.trim_start_matches('P').parse().unwrap_or(u64::MAX)
 }
 
+/// The order of `trials.csv`: participants by number, then task, phase and method.
+pub fn trial_order(a: &TrialRow, b: &TrialRow) -> std::cmp::Ordering {
+    participant_number(&a.participant)
+        .cmp(&participant_number(&b.participant))
+        .then(a.participant.cmp(&b.participant))
+        .then(a.task.cmp(&b.task))
+        .then(a.phase.cmp(b.phase))
+        .then(a.method.cmp(&b.method))
+}
+
 /// The trials of a folder: every `*.mcap` file, by name.
 pub fn trial_files(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
     let rd = std::fs::read_dir(dir).map_err(|e| {
@@ -102,7 +112,7 @@ pub fn evaluate(
     // Fail on a bad config before any work.
     crate::commands::load_plan(config)?;
     std::fs::create_dir_all(out.join("trials")).map_err(out_err(out))?;
-    let bar = crate::commands::progress_bar(files.len(), "evaluate", progress);
+    let bar = crate::commands::progress_bar(files.len(), "evaluate", "trials", progress);
     let cfg = crate::metrics::MetricsConfig::default();
     let results: Vec<Result<Vec<TrialRow>, CliError>> = files
         .par_iter()
@@ -128,14 +138,7 @@ pub fn evaluate(
     for r in results {
         rows.extend(r?);
     }
-    rows.sort_by(|a, b| {
-        participant_number(&a.participant)
-            .cmp(&participant_number(&b.participant))
-            .then(a.participant.cmp(&b.participant))
-            .then(a.task.cmp(&b.task))
-            .then(a.phase.cmp(b.phase))
-            .then(a.method.cmp(&b.method))
-    });
+    rows.sort_by(trial_order);
     let mut csv =
         String::from("participant,task,phase,method,rtcp_s,stability_pct,correct_at_end\n");
     for r in &rows {

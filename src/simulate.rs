@@ -83,7 +83,7 @@ pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
     let jobs: Vec<(u32, usize)> = (1..=a.participants)
         .flat_map(|k| (0..tasks.len()).map(move |t| (k, t)))
         .collect();
-    let bar = crate::commands::progress_bar(jobs.len(), "simulate", a.progress);
+    let bar = crate::commands::progress_bar(jobs.len(), "simulate", "trials", a.progress);
     let results: Vec<Result<String, CliError>> = jobs
         .par_iter()
         .map(|&(k, t)| {
