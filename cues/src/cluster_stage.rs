@@ -54,7 +54,7 @@ pub fn take_normals(t: &toml::Table) -> Result<(NormalsConfig, toml::Table), Par
 
 /// A clustering function over features and points.
 pub type ClusterFn =
-    Box<dyn Fn(&[Feature], &[[f64; 3]]) -> Result<Clustering, ClusterError> + Send>;
+    Box<dyn Fn(&[Feature], &[[f64; 3]]) -> Result<Clustering, ClusterError> + Send + Sync>;
 
 /// A clustering algorithm as a stage.
 pub struct ClusterStage {

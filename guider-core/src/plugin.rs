@@ -235,7 +235,7 @@ impl TickContext<'_> {
 }
 
 /// A cue: observations in, fresh evidence out.
-pub trait Cue: Send {
+pub trait Cue: Send + Sync {
     /// Called once before the first tick.
     fn setup(&mut self, _ctx: &SetupContext<'_>) -> Result<(), StageError> {
         Ok(())
@@ -247,7 +247,7 @@ pub trait Cue: Send {
 }
 
 /// A belief layer: state advanced tick by tick, exposed as a belief.
-pub trait BeliefLayer: Send {
+pub trait BeliefLayer: Send + Sync {
     /// Called once before the first tick.
     fn setup(&mut self, _ctx: &SetupContext<'_>) -> Result<(), StageError> {
         Ok(())

@@ -8,8 +8,21 @@
 //!    exactly its samples),
 //! 3. runs, in the execution order fixed at load time, every stage whose event fired.
 //!
-//! Everything is single-threaded and ordered, so the same inputs and config give the same bits
-//! whatever the machine's thread count.
+//! Each stage reads only its inputs' outputs (all earlier in the execution order) and writes only
+//! its own, so the result of a tick does not depend on how the firing stages are interleaved: the
+//! same inputs and config give the same bits whatever the machine's thread count.
+//!
+//! # Concurrent snapshot ticks
+//!
+//! A tick at which an RGB-D snapshot arrived fires the image stages, each milliseconds of work,
+//! and many of them are independent (in the built-in config the saliency cue needs neither the
+//! plane nor the clusters, and the feasibility checks need only the instance masks). On such a
+//! tick, with more than one rayon thread, the firing stages run as a task graph: a stage starts
+//! as soon as every firing stage it reads from has finished (rayon's pool; stages that use rayon
+//! inside share it). Every other tick runs the stages one after another in execution order,
+//! since a thread hand-off costs more than a microsecond-sized stage. Either way the outputs are
+//! the same bits; when stages fail, the error reported is the one of the earliest failing stage
+//! in execution order (stages that read from a failed stage are not fired).
 
 use crate::belief::Output;
 use crate::config::{EventKind, Plan, PlannedStage};
@@ -17,6 +30,9 @@ use crate::error::{RunError, StageError};
 use crate::grid::MapContext;
 use crate::observation::{ObjectSpec, Observations, Streams, TcpSample};
 use crate::plugin::{Handle, Inputs, SetupContext, TickContext};
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, RwLock};
 
 /// What happened at one tick, handed to the run's observer.
 pub struct TickReport<'a> {
@@ -38,6 +54,10 @@ pub struct Pipeline {
     regions: Vec<crate::region::Region>,
     /// Per stage: (calls, total wall time), kept only when profiling is on.
     profile: Option<Vec<(u64, std::time::Duration)>>,
+    /// Per stage: every stage its inputs may be built from (its ancestors, sorted).
+    ancestors: Vec<Vec<usize>>,
+    /// Per stage: the stages it is an ancestor of (sorted).
+    descendants: Vec<Vec<usize>>,
 }
 
 /// One stage's share of a profiled run (see [`Pipeline::set_profiling`]).
@@ -55,11 +75,44 @@ impl Pipeline {
     /// Wraps a plan.
     pub fn new(plan: Plan) -> Self {
         let n = plan.stages.len();
+        let deps: Vec<Vec<usize>> = plan
+            .stages
+            .iter()
+            .map(|s| {
+                let mut d: Vec<usize> = s
+                    .inputs
+                    .iter()
+                    .flat_map(|(_, f)| f.iter().copied())
+                    .collect();
+                d.sort_unstable();
+                d.dedup();
+                d
+            })
+            .collect();
+        // Inputs are always earlier in the execution order, so one forward pass closes the sets.
+        let mut ancestors: Vec<Vec<usize>> = Vec::with_capacity(n);
+        for d in &deps {
+            let mut a: Vec<usize> = d.clone();
+            for &j in d {
+                a.extend_from_slice(&ancestors[j]);
+            }
+            a.sort_unstable();
+            a.dedup();
+            ancestors.push(a);
+        }
+        let mut descendants = vec![Vec::new(); n];
+        for (i, a) in ancestors.iter().enumerate() {
+            for &j in a {
+                descendants[j].push(i);
+            }
+        }
         Self {
             regions: plan.regions.clone(),
             plan,
             fired: vec![false; n],
             profile: None,
+            ancestors,
+            descendants,
         }
     }
 
@@ -99,7 +152,7 @@ impl Pipeline {
 
     /// The output of stage `i` (execution order), views resolved.
     pub fn handle(&self, i: usize) -> Handle<'_> {
-        handle(&self.plan.stages, i)
+        handle(self.plan.stages.as_slice(), i)
     }
 
     /// Hands the static context to every stage.
@@ -187,33 +240,40 @@ impl Pipeline {
                     EventKind::Moved { .. } => false,
                 };
             }
-            // 3. stages, in execution order
+            // 3. stages, in execution order (or as a task graph on snapshot ticks)
+            let mut firing = 0;
             for i in 0..self.plan.stages.len() {
-                let fire = ev_fired[self.plan.stages[i].trigger];
-                self.fired[i] = fire;
-                if !fire {
-                    continue;
+                self.fired[i] = ev_fired[self.plan.stages[i].trigger];
+                firing += usize::from(self.fired[i]);
+            }
+            if obs.snapshot_new && firing > 1 && rayon::current_num_threads() > 1 {
+                self.fire_concurrently(&obs, k, t, dt).map_err(E::from)?;
+            } else {
+                for i in 0..self.plan.stages.len() {
+                    if !self.fired[i] {
+                        continue;
+                    }
+                    let (done, rest) = self.plan.stages.split_at_mut(i);
+                    let me = &mut rest[0];
+                    let inputs = inputs_of(done, &me.inputs);
+                    let ctx = TickContext {
+                        tick: k,
+                        t_ns: t,
+                        dt_ns: dt,
+                        obs: &obs,
+                        inputs: &inputs,
+                    };
+                    let started = self.profile.as_ref().map(|_| std::time::Instant::now());
+                    let result = me.stage.fire(&ctx);
+                    if let (Some(p), Some(t)) = (self.profile.as_mut(), started) {
+                        p[i].0 += 1;
+                        p[i].1 += t.elapsed();
+                    }
+                    result.map_err(|mut e| {
+                        e.stage = me.name.clone();
+                        E::from(RunError::Stage(e))
+                    })?;
                 }
-                let (done, rest) = self.plan.stages.split_at_mut(i);
-                let me = &mut rest[0];
-                let inputs = inputs_of(done, &me.inputs);
-                let ctx = TickContext {
-                    tick: k,
-                    t_ns: t,
-                    dt_ns: dt,
-                    obs: &obs,
-                    inputs: &inputs,
-                };
-                let started = self.profile.as_ref().map(|_| std::time::Instant::now());
-                let result = me.stage.fire(&ctx);
-                if let (Some(p), Some(t)) = (self.profile.as_mut(), started) {
-                    p[i].0 += 1;
-                    p[i].1 += t.elapsed();
-                }
-                result.map_err(|mut e| {
-                    e.stage = me.name.clone();
-                    E::from(RunError::Stage(e))
-                })?;
             }
             let report = TickReport {
                 tick: k,
@@ -227,8 +287,159 @@ impl Pipeline {
     }
 }
 
+impl Pipeline {
+    /// Fires the stages marked in `self.fired` as a task graph on rayon's pool: a stage is
+    /// spawned once every firing stage among its ancestors has finished without error (not only
+    /// its direct inputs: a deferred input that did not fire is a view over stages that may
+    /// have). Each stage sits
+    /// behind a lock that only its own task takes for writing; its readers are its descendants,
+    /// which start after it finished, so no task ever waits for a lock.
+    fn fire_concurrently(
+        &mut self,
+        obs: &Observations,
+        tick: u64,
+        t_ns: i64,
+        dt_ns: i64,
+    ) -> Result<(), RunError> {
+        let n = self.plan.stages.len();
+        let fired = &self.fired;
+        let (ancestors, descendants) = (&self.ancestors, &self.descendants);
+        let wiring: Vec<Vec<(&'static str, Vec<usize>)>> =
+            self.plan.stages.iter().map(|s| s.inputs.clone()).collect();
+        let cells: Vec<RwLock<&mut PlannedStage>> =
+            self.plan.stages.iter_mut().map(RwLock::new).collect();
+        let waiting: Vec<AtomicUsize> = (0..n)
+            .map(|i| AtomicUsize::new(ancestors[i].iter().filter(|&&j| fired[j]).count()))
+            .collect();
+        let results: Vec<Mutex<Option<Fired>>> =
+            (0..n).map(|_| Mutex::new(None)).collect();
+        let shared = Graph {
+            obs,
+            tick,
+            t_ns,
+            dt_ns,
+            wiring: &wiring,
+            ancestors,
+            descendants,
+            fired,
+            cells: &cells,
+            waiting: &waiting,
+            results: &results,
+        };
+        rayon::scope(|scope| {
+            for i in 0..n {
+                if fired[i] && waiting[i].load(Ordering::Acquire) == 0 {
+                    let g = &shared;
+                    scope.spawn(move |scope| g.run(scope, i));
+                }
+            }
+        });
+        drop(cells);
+        let mut first_error = None;
+        for (i, r) in results.into_iter().enumerate() {
+            let r = r.into_inner().unwrap_or_else(|p| p.into_inner());
+            let Some((result, took)) = r else { continue };
+            if let Some(p) = self.profile.as_mut() {
+                p[i].0 += 1;
+                p[i].1 += took;
+            }
+            if let (Err(mut e), None) = (result, &first_error) {
+                e.stage = self.plan.stages[i].name.clone();
+                first_error = Some(RunError::Stage(e));
+            }
+        }
+        first_error.map_or(Ok(()), Err)
+    }
+}
+
+/// How one firing ended, and how long it took.
+type Fired = (Result<(), StageError>, std::time::Duration);
+
+/// What the tasks of one concurrent tick share.
+struct Graph<'p, 's> {
+    obs: &'p Observations,
+    tick: u64,
+    t_ns: i64,
+    dt_ns: i64,
+    wiring: &'p [Vec<(&'static str, Vec<usize>)>],
+    ancestors: &'p [Vec<usize>],
+    descendants: &'p [Vec<usize>],
+    fired: &'p [bool],
+    cells: &'p [RwLock<&'s mut PlannedStage>],
+    waiting: &'p [AtomicUsize],
+    results: &'p [Mutex<Option<Fired>>],
+}
+
+impl<'p> Graph<'p, '_> {
+    /// Fires stage `i`, then spawns every firing descendant whose last firing ancestor this was.
+    fn run<'scope>(&'p self, scope: &rayon::Scope<'scope>, i: usize)
+    where
+        'p: 'scope,
+    {
+        let started = std::time::Instant::now();
+        let result = {
+            let guards: Vec<_> = self.ancestors[i]
+                .iter()
+                .map(|&j| (j, self.cells[j].read().unwrap_or_else(|p| p.into_inner())))
+                .collect();
+            let mut view: Vec<Option<&PlannedStage>> = vec![None; self.cells.len()];
+            for (j, g) in &guards {
+                view[*j] = Some(&***g);
+            }
+            let view = Sparse(view);
+            let inputs = inputs_of(&view, &self.wiring[i]);
+            let ctx = TickContext {
+                tick: self.tick,
+                t_ns: self.t_ns,
+                dt_ns: self.dt_ns,
+                obs: self.obs,
+                inputs: &inputs,
+            };
+            let mut me = self.cells[i].write().unwrap_or_else(|p| p.into_inner());
+            me.stage.fire(&ctx)
+        };
+        let ok = result.is_ok();
+        *self.results[i].lock().unwrap_or_else(|p| p.into_inner()) =
+            Some((result, started.elapsed()));
+        if !ok {
+            return;
+        }
+        for &d in &self.descendants[i] {
+            if self.fired[d] && self.waiting[d].fetch_sub(1, Ordering::AcqRel) == 1 {
+                scope.spawn(move |scope| self.run(scope, d));
+            }
+        }
+    }
+}
+
+/// Access to the stages by execution-order index: a whole slice, or the locked subset a
+/// concurrent task reads.
+trait Stages {
+    /// Stage `i`; only asked for stages the caller may read.
+    fn at(&self, i: usize) -> &PlannedStage;
+}
+
+impl Stages for [PlannedStage] {
+    fn at(&self, i: usize) -> &PlannedStage {
+        &self[i]
+    }
+}
+
+/// The stages a concurrent task holds read locks on (`None` elsewhere).
+struct Sparse<'g>(Vec<Option<&'g PlannedStage>>);
+
+impl Stages for Sparse<'_> {
+    fn at(&self, i: usize) -> &PlannedStage {
+        // Every stage an input is built from is among the task's ancestors, all locked.
+        self.0[i].expect("a stage's inputs are among its ancestors")
+    }
+}
+
 /// The inputs of a stage wired to `wiring`, all of them earlier in `stages`.
-fn inputs_of<'a>(stages: &'a [PlannedStage], wiring: &[(&'static str, Vec<usize>)]) -> Inputs<'a> {
+fn inputs_of<'a, S: Stages + ?Sized>(
+    stages: &'a S,
+    wiring: &[(&'static str, Vec<usize>)],
+) -> Inputs<'a> {
     Inputs {
         ports: wiring
             .iter()
@@ -237,12 +448,12 @@ fn inputs_of<'a>(stages: &'a [PlannedStage], wiring: &[(&'static str, Vec<usize>
     }
 }
 
-/// The output of `stages[i]`, building its view over its own inputs when it is deferred.
-fn handle(stages: &[PlannedStage], i: usize) -> Handle<'_> {
-    let s = &stages[i];
+/// The output of stage `i`, building its view over its own inputs when it is deferred.
+fn handle<S: Stages + ?Sized>(stages: &S, i: usize) -> Handle<'_> {
+    let s = stages.at(i);
     match s.stage.output() {
         Output::Deferred => {
-            let inputs = inputs_of(&stages[..i], &s.inputs);
+            let inputs = inputs_of(stages, &s.inputs);
             match s.stage.view(inputs) {
                 Some(v) => Handle::View(v),
                 None => Handle::Out(Output::Deferred),
@@ -274,6 +485,230 @@ fn interpolate(tcp: &[TcpSample], seg: &mut usize, t: i64) -> Option<TcpSample> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::belief::Kinematics;
+    use crate::belief::PortKind;
+    use crate::config::load_config_str;
+    use crate::error::ParamError;
+    use crate::observation::Streams;
+    use crate::perception::Snapshot;
+    use crate::plugin::{Cue, PluginSpec, PortSpec, Stage};
+    use crate::registry::Registry;
+    use crate::vision::{DepthImage, Intrinsics, RgbImage};
+    use crate::ParamSpec;
+    use std::sync::Arc;
+
+    /// `q[0] = add + 10 · Σ q[0] of the inputs`, after `sleep_ms` (so that independent stages
+    /// overlap); fails at every firing when `fail` is set.
+    struct Chain {
+        add: f64,
+        fail: bool,
+        sleep_ms: u64,
+        out: Kinematics,
+    }
+
+    impl Cue for Chain {
+        fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+            std::thread::sleep(std::time::Duration::from_millis(self.sleep_ms));
+            if self.fail {
+                return Err(StageError::msg("told to fail"));
+            }
+            let mut sum = 0.0;
+            for h in ctx.inputs.ports.iter().flat_map(|(_, v)| v) {
+                if let Output::Kinematics(k) = h.output() {
+                    sum += k.q[0];
+                }
+            }
+            self.out.q[0] = self.add + 10.0 * sum;
+            Ok(())
+        }
+        fn evidence(&self) -> Output<'_> {
+            Output::Kinematics(&self.out)
+        }
+    }
+
+    fn build(t: &toml::Table) -> Result<Stage, ParamError> {
+        let f = |k: &str| t.get(k).and_then(|v| v.as_float()).unwrap_or(0.0);
+        Ok(Stage::Cue(Box::new(Chain {
+            add: f("add"),
+            fail: t.get("fail").and_then(|v| v.as_bool()).unwrap_or(false),
+            sleep_ms: t.get("sleep_ms").and_then(|v| v.as_integer()).unwrap_or(0) as u64,
+            out: Kinematics::default(),
+        })))
+    }
+
+    static CHAIN: PluginSpec = PluginSpec {
+        name: "test.chain",
+        description: "test cue",
+        paper: "-",
+        params: &[
+            ParamSpec {
+                key: "add",
+                symbol: "-",
+                unit: "1",
+                default: "0.0",
+                range: "any",
+                doc: "added",
+            },
+            ParamSpec {
+                key: "fail",
+                symbol: "-",
+                unit: "1",
+                default: "false",
+                range: "bool",
+                doc: "fail",
+            },
+            ParamSpec {
+                key: "sleep_ms",
+                symbol: "-",
+                unit: "ms",
+                default: "0",
+                range: "[0, inf)",
+                doc: "sleep",
+            },
+        ],
+        inputs: &[PortSpec {
+            name: "from",
+            kind: PortKind::Kinematics,
+            many: true,
+            doc: "upstream",
+        }],
+        output: PortKind::Kinematics,
+        build,
+        module: module_path!(),
+    };
+
+    /// A diamond a → (b, c) → d plus an independent e, all on the snapshot event, the stages
+    /// named in `fail` failing; each stage's q[0] after one snapshot tick on `threads` threads,
+    /// with the number of times each fired.
+    fn run_diamond(fail: &[&str], threads: usize) -> Result<Vec<(String, f64, u64)>, RunError> {
+        let (result, stages) = run_diamond_state(fail, threads)?;
+        result.map(|_| stages)
+    }
+
+    /// [`run_diamond`]'s run result and the stages' state (q[0], firings) whatever the result.
+    #[allow(clippy::type_complexity)]
+    fn run_diamond_state(
+        fail: &[&str],
+        threads: usize,
+    ) -> Result<(Result<u64, RunError>, Vec<(String, f64, u64)>), RunError> {
+        let reg = Registry::from_specs([&CHAIN]).unwrap();
+        let stages = [
+            ("a", 1.0, 5, "[]"),
+            ("b", 2.0, 20, "[\"a\"]"),
+            ("c", 3.0, 0, "[\"a\"]"),
+            ("d", 4.0, 0, "[\"b\", \"c\"]"),
+            ("e", 5.0, 10, "[]"),
+        ];
+        let mut text = String::from("[scheduler]\ndt = 0.004\n");
+        for (name, add, sleep, from) in stages {
+            text += &format!(
+                "[stages.{name}]\nkind = \"test.chain\"\ntrigger = \"snapshot\"\nadd = {add:?}\n\
+                 sleep_ms = {sleep}\nfail = {}\n",
+                fail.contains(&name)
+            );
+            text += &format!("inputs = {{ from = {from} }}\n");
+        }
+        let plan = load_config_str(&text, std::path::Path::new("diamond.toml"), &reg)
+            .map_err(|e| RunError::Input(e.to_string()))?;
+        let snap = Arc::new(Snapshot {
+            t_ns: 0,
+            rgb: RgbImage {
+                width: 1,
+                height: 1,
+                data: vec![[0; 3]],
+            },
+            depth: DepthImage {
+                width: 1,
+                height: 1,
+                mm: vec![0],
+            },
+            intrinsics: Intrinsics {
+                width: 1,
+                height: 1,
+                fx: 1.0,
+                fy: 1.0,
+                cx: 0.5,
+                cy: 0.5,
+            },
+            pose: crate::vision::Pose::identity(),
+        });
+        let streams = Streams::new(Vec::new(), Vec::new())
+            .and_then(|s| s.with_snapshots(vec![snap]))
+            .map_err(RunError::Input)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut p = Pipeline::new(plan);
+        p.set_profiling(true);
+        let result = pool.install(|| p.run(&streams, |_, _| Ok::<(), RunError>(())));
+        let times = p.stage_times();
+        let stages = (0..p.plan().stages.len())
+            .map(|i| {
+                let q = match p.handle(i).output() {
+                    Output::Kinematics(k) => k.q[0],
+                    _ => f64::NAN,
+                };
+                (p.plan().stages[i].name.clone(), q, times[i].calls)
+            })
+            .collect();
+        Ok((result, stages))
+    }
+
+    #[test]
+    fn a_snapshot_tick_gives_the_sequential_values_on_any_thread_count() {
+        // By hand: a = 1, b = 2 + 10·1, c = 3 + 10·1, d = 4 + 10·(12 + 13) = 254, e = 5.
+        let expect: Vec<(String, f64, u64)> = [
+            ("a", 1.0),
+            ("b", 12.0),
+            ("c", 13.0),
+            ("d", 254.0),
+            ("e", 5.0),
+        ]
+        .iter()
+        .map(|(n, q)| (n.to_string(), *q, 1))
+        .collect();
+        for threads in [1, 2, 4] {
+            assert_eq!(
+                run_diamond(&[], threads).unwrap(),
+                expect,
+                "{threads} threads"
+            );
+        }
+    }
+
+    #[test]
+    fn the_earliest_failing_stage_is_reported_on_any_thread_count() {
+        // b (slow) and e (faster) both fail: b is earlier in execution order, so b is reported
+        // whichever ends first, as in the one-after-another run.
+        for threads in [1, 2, 4] {
+            match run_diamond(&["b", "e"], threads) {
+                Err(RunError::Stage(e)) => {
+                    assert_eq!((e.stage.as_str(), e.msg.as_str()), ("b", "told to fail"))
+                }
+                other => panic!("{threads} threads: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn descendants_of_a_failed_stage_do_not_fire() {
+        // c fails: d (which reads c) never fires. Run as a task graph, a, b and e still fire
+        // (a stage runs once its own ancestors are done); one after another, the run stops at c.
+        for (threads, fired) in [
+            (1, [1, 1, 1, 0, 0]),
+            (2, [1, 1, 1, 0, 1]),
+            (4, [1, 1, 1, 0, 1]),
+        ] {
+            let (result, stages) = run_diamond_state(&["c"], threads).unwrap();
+            assert!(
+                matches!(&result, Err(RunError::Stage(e)) if e.stage == "c"),
+                "{threads} threads: {result:?}"
+            );
+            let calls: Vec<u64> = stages.iter().map(|s| s.2).collect();
+            assert_eq!(calls, fired, "{threads} threads");
+        }
+    }
 
     #[test]
     fn interpolation_hits_samples_and_midpoints() {
