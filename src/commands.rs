@@ -151,6 +151,21 @@ pub fn plugins() -> Result<String, CliError> {
         }
         s.push('\n');
     }
+    for sec in reg.sections() {
+        s += &format!(
+            "[{}] (config section)\n    {}\n    reaches: {}\n",
+            sec.name,
+            sec.description,
+            sec.plugins.join(", ")
+        );
+        for q in sec.params {
+            s += &format!(
+                "    {:<24} {:<16} {:<5} default {:<22} range {:<28} {}\n",
+                q.key, q.symbol, q.unit, q.default, q.range, q.doc
+            );
+        }
+        s.push('\n');
+    }
     Ok(s)
 }
 

@@ -6,7 +6,8 @@
 //! `onnxruntime/capi/libonnxruntime.so.1.32.0`) or any other ONNX Runtime ≥ 1.31 build. It is
 //! looked for, in this order ([`runtime_candidates`]):
 //!
-//! 1. the stage's `runtime` parameter (one line for every ONNX cue: `[defaults] runtime = "..."`),
+//! 1. the stage's `runtime` parameter, given once for every ONNX cue by the `[onnx]` config
+//!    section this file registers (`[onnx] runtime = "..."`, relative to the file that sets it),
 //! 2. the `ORT_DYLIB_PATH` environment variable (ort's own convention),
 //! 3. the usual places, in a fixed order: the `onnxruntime/capi/` folder of every Python
 //!    `site-packages` / `dist-packages` under `$VIRTUAL_ENV`, `~/.local`, `~/.pyenv/versions/*`,
@@ -19,7 +20,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// The `runtime` key every ONNX cue takes (give it once with `[defaults] runtime = "..."`).
+/// The `runtime` key every ONNX cue takes (give it once with `[onnx] runtime = "..."`).
 pub const RUNTIME_PARAM: guider_core::ParamSpec = guider_core::ParamSpec {
     key: "runtime",
     symbol: "-",
@@ -28,6 +29,19 @@ pub const RUNTIME_PARAM: guider_core::ParamSpec = guider_core::ParamSpec {
     range: "libonnxruntime.so, or \"\" to search (ORT_DYLIB_PATH, Python site-packages)",
     doc: "the ONNX Runtime library (≥ 1.31)",
 };
+
+/// The ONNX cues, which the `[onnx]` section reaches.
+pub const ONNX_PLUGINS: &[&str] = &["saliency.u2net", "segment.fastsam"];
+
+guider_core::inventory::submit! {
+    guider_core::SectionSpec {
+        name: "onnx",
+        description: "ONNX Runtime settings shared by the learned cues",
+        params: &[RUNTIME_PARAM],
+        plugins: ONNX_PLUGINS,
+        module: module_path!(),
+    }
+}
 
 /// Why an ONNX model cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -33,11 +33,23 @@ impl FastSamStage {
         if self.model.is_none() {
             let m = OnnxModel::load(std::path::Path::new(&self.cfg.model), &self.cfg.runtime)
                 .map_err(stage_err)?;
+            const EXPECTED: &str =
+                "expected FastSAM's (YOLOv8-seg) output0 [1, 4 + 1 + nm, N] and output1 [1, nm, h, w] (nm = 32)";
             if m.outputs.len() < 2 {
                 return Err(stage_err(format!(
-                    "{}: {} output(s): expected FastSAM's output0 [1, 37, N] and output1 [1, 32, h, w]",
+                    "{}: {} output(s): {EXPECTED}",
                     self.cfg.model,
                     m.outputs.len()
+                )));
+            }
+            // Declared shapes, checked where they are known (-1 = dynamic).
+            let (s0, s1) = (&m.outputs[0].shape, &m.outputs[1].shape);
+            let coeffs_match =
+                s0.len() != 3 || s1.len() != 4 || s0[1] < 0 || s1[1] < 0 || s0[1] == 5 + s1[1];
+            if s0.len() != 3 || s1.len() != 4 || !coeffs_match {
+                return Err(stage_err(format!(
+                    "{}: output0 is {s0:?} and output1 {s1:?}: {EXPECTED}",
+                    self.cfg.model
                 )));
             }
             self.model = Some(m);
@@ -84,8 +96,8 @@ impl guider_core::Cue for FastSamStage {
         let shape = |s: &[i64]| -> Vec<usize> { s.iter().map(|&d| d.max(0) as usize).collect() };
         let (s0, o0) = &outs[0];
         let (s1, o1) = &outs[1];
-        let dets =
-            postprocess(o0, &shape(s0), o1, &shape(s1), iw, ih, w, h, &cfg).map_err(stage_err)?;
+        let dets = postprocess(o0, &shape(s0), o1, &shape(s1), iw, ih, w, h, &cfg)
+            .map_err(|e| stage_err(format!("{}: {e}", cfg.model)))?;
         self.out = Some(select_prompted(
             dets,
             &prompts,

@@ -825,23 +825,52 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     };
     let mut top = loaded.table;
     for k in top.keys() {
-        if ![
-            "scheduler",
-            "map",
-            "events",
-            "stages",
-            "readout",
-            "input",
-            "defaults",
-        ]
-        .contains(&k.as_str())
-        {
+        if !crate::registry::CORE_TABLES.contains(&k.as_str()) && registry.section(k).is_none() {
+            let sections: Vec<String> = registry
+                .sections()
+                .map(|s| format!("`{}`", s.name))
+                .collect();
+            let mut expected =
+                "`extends`, `scheduler`, `map`, `events`, `defaults`, `stages`, `readout`, `input`"
+                    .to_string();
+            if !sections.is_empty() {
+                expected += &format!(" or a plugin section ({})", sections.join(", "));
+            }
             return Err(cx.err(
                 k.clone(),
-                "unknown top-level key; expected one of `extends`, `scheduler`, `map`, `events`, `defaults`, `stages`, `readout`, `input`",
+                format!("unknown top-level key; expected one of {expected}"),
             ));
         }
     }
+    // Plugin sections (`[onnx]`, ...): their keys checked here, handed to stages below.
+    let mut sections: Vec<(&'static crate::plugin::SectionSpec, toml::Table)> = Vec::new();
+    for spec in registry.sections() {
+        let Some(v) = top.remove(spec.name) else {
+            continue;
+        };
+        let toml::Value::Table(t) = v else {
+            return Err(cx.err(
+                spec.name,
+                format!("expected a table, found {}", v.type_str()),
+            ));
+        };
+        for k in t.keys() {
+            if !spec.params.iter().any(|p| p.key == k.as_str()) {
+                let keys: Vec<String> =
+                    spec.params.iter().map(|p| format!("`{}`", p.key)).collect();
+                return Err(cx.err(
+                    format!("{}.{k}", spec.name),
+                    format!(
+                        "unknown key in `[{}]`; expected {}",
+                        spec.name,
+                        keys.join(", ")
+                    ),
+                ));
+            }
+        }
+        sections.push((spec, t));
+    }
+    let mut sections_used: BTreeSet<&'static str> = BTreeSet::new();
     let input = match top.remove("input") {
         None => toml::Table::new(),
         Some(toml::Value::Table(t)) => t,
@@ -1171,6 +1200,31 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 }
             }
         }
+        // Then the plugin sections that reach this plugin, then `[defaults]`.
+        let mut from_section: BTreeMap<&'static str, &'static str> = BTreeMap::new();
+        for (sec, table) in &sections {
+            if !sec.plugins.contains(&spec.name) {
+                continue;
+            }
+            sections_used.insert(sec.name);
+            for p in sec.params {
+                let Some(v) = table.get(p.key) else {
+                    continue;
+                };
+                if t.contains_key(p.key) {
+                    continue;
+                }
+                let mut v = v.clone();
+                if let (true, toml::Value::String(s)) = (p.unit == "path", &mut v) {
+                    if !s.is_empty() && Path::new(s.as_str()).is_relative() {
+                        let origin = cx.at(&format!("{}.{}", sec.name, p.key)).file;
+                        *s = resolve_path(&origin, Path::new(s.as_str()));
+                    }
+                }
+                t.insert(p.key.to_string(), v);
+                from_section.insert(p.key, sec.name);
+            }
+        }
         for p in spec.params {
             let Some(v) = defaults.get(p.key) else {
                 continue;
@@ -1189,8 +1243,10 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             t.insert(p.key.to_string(), v);
         }
         let stage = (spec.build)(&t).map_err(|e| {
-            // A value that came from `[defaults]` is reported there.
-            if !e.key.is_empty()
+            // A value that came from a section or from `[defaults]` is reported there.
+            if let Some(sec) = from_section.get(e.key.as_str()) {
+                cx.param(sec, e)
+            } else if !e.key.is_empty()
                 && defaults.contains_key(&e.key)
                 && cx.origins.get(&format!("{key}.{}", e.key)).is_none()
             {
@@ -1212,6 +1268,22 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         );
     }
 
+    if let Some((sec, _)) = sections
+        .iter()
+        .find(|(s, _)| !sections_used.contains(s.name))
+    {
+        return Err(cx.err(
+            sec.name,
+            format!(
+                "no enabled stage reads this section (it reaches plugins {})",
+                sec.plugins
+                    .iter()
+                    .map(|p| format!("`{p}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
     if let Some(k) = defaults.keys().find(|k| !defaults_used.contains(*k)) {
         return Err(cx.err(
             format!("defaults.{k}"),

@@ -35,7 +35,8 @@ pub use grid::{CellClass, GridGeometry, MapContext, OccupancyGrid};
 pub use observation::{ObjectSpec, Observations, OdomSample, Streams, TcpSample};
 pub use params::{ParamSpec, Range};
 pub use plugin::{
-    BeliefLayer, Cue, Handle, Inputs, PluginSpec, PortSpec, SetupContext, Stage, TickContext,
+    BeliefLayer, Cue, Handle, Inputs, PluginSpec, PortSpec, SectionSpec, SetupContext, Stage,
+    TickContext,
 };
 pub use region::{Region, RegionIndex, RegionReadout, Shape};
 pub use registry::Registry;

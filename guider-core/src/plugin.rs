@@ -334,3 +334,28 @@ pub struct PluginSpec {
 }
 
 inventory::collect!(PluginSpec);
+
+/// A top-level config table that a family of plugins shares, registered by that family's crate
+/// with `inventory::submit!` (the core knows none by name). Each key of the table is the value
+/// of the parameter of the same name for every enabled stage whose plugin is in [`plugins`]
+/// and does not set it: a stage's own key wins over the section, the section over
+/// `[defaults]`. Keys not in [`params`] are errors at their line, as is a section that no
+/// enabled stage reads.
+///
+/// [`plugins`]: SectionSpec::plugins
+/// [`params`]: SectionSpec::params
+pub struct SectionSpec {
+    /// The table's name (`[onnx]` is `onnx`); not one of the core's own top-level keys.
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// Its keys, each also a parameter of the plugins below (`unit = "path"` resolves against
+    /// the file that sets it, as in a stage).
+    pub params: &'static [ParamSpec],
+    /// The plugins whose stages it reaches.
+    pub plugins: &'static [&'static str],
+    /// `module_path!()` of the registering file.
+    pub module: &'static str,
+}
+
+inventory::collect!(SectionSpec);

@@ -311,8 +311,7 @@ impl Pipeline {
         let waiting: Vec<AtomicUsize> = (0..n)
             .map(|i| AtomicUsize::new(ancestors[i].iter().filter(|&&j| fired[j]).count()))
             .collect();
-        let results: Vec<Mutex<Option<Fired>>> =
-            (0..n).map(|_| Mutex::new(None)).collect();
+        let results: Vec<Mutex<Option<Fired>>> = (0..n).map(|_| Mutex::new(None)).collect();
         let shared = Graph {
             obs,
             tick,

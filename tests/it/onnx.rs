@@ -146,7 +146,7 @@ fn u2net_saliency_equals_python_onnxruntime_after_the_papers_post_processing() {
     std::fs::write(
         &cfg_file,
         format!(
-            "extends = \"{}\"\n[defaults]\nruntime = \"{}\"\n[stages.saliency]\nkind = \"saliency.u2net\"\nmodel = \"{}\"\n",
+            "extends = \"{}\"\n[onnx]\nruntime = \"{}\"\n[stages.saliency]\nkind = \"saliency.u2net\"\nmodel = \"{}\"\n",
             crate::root().join("configs/guider.toml").display(),
             runtime.display(),
             model_path.display()
@@ -235,6 +235,99 @@ fn a_missing_model_or_runtime_is_one_line_and_exit_2() {
         err.contains("/nonexistent/libonnxruntime.so")
             && err.contains("ORT_DYLIB_PATH")
             && err.contains("pip install onnxruntime"),
+        "{err}"
+    );
+    // `[onnx] runtime` names it for every ONNX cue, relative to the file that says so, and wins
+    // over ORT_DYLIB_PATH.
+    let sub = d.path().join("sub");
+    std::fs::create_dir_all(&sub).unwrap();
+    std::fs::write(
+        sub.join("base.toml"),
+        format!(
+            "extends = \"{}\"\n[onnx]\nruntime = \"lib/libonnxruntime.so\"\n",
+            crate::root().join("configs/guider-onnx.toml").display()
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        &cfg,
+        format!(
+            "extends = \"sub/base.toml\"\n[stages.saliency]\nmodel = \"{}\"\n[stages.instances]\nmodel = \"{}\"\n",
+            model.display(),
+            model.display()
+        ),
+    )
+    .unwrap();
+    let o = run(Some(("ORT_DYLIB_PATH", "/elsewhere/libonnxruntime.so")));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let named = sub.join("lib/libonnxruntime.so");
+    assert!(
+        err.contains(named.to_str().unwrap())
+            && !err.contains("/elsewhere/")
+            && err.contains("pip install onnxruntime"),
+        "{err}"
+    );
+}
+
+/// `guider check` on a config text; (exit code, stderr).
+fn check(text: &str) -> (Option<i32>, String) {
+    let d = crate::tmp();
+    let cfg = d.path().join("c.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_guider"))
+        .arg("check")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_onnx_section_is_checked_like_a_stage() {
+    let onnx = crate::root().join("configs/guider-onnx.toml");
+    let plain = crate::root().join("configs/guider.toml");
+    // Valid: the runtime need not exist for `check` (it is opened when the cue is set up).
+    let (code, err) = check(&format!(
+        "extends = \"{}\"\n[onnx]\nruntime = \"/opt/ort/libonnxruntime.so\"\n",
+        onnx.display()
+    ));
+    assert_eq!(code, Some(0), "{err}");
+    // An unknown key is reported at its line with the keys the section takes.
+    let (code, err) = check(&format!(
+        "extends = \"{}\"\n[onnx]\nruntime = \"x.so\"\nthreads = 4\n",
+        onnx.display()
+    ));
+    assert_eq!(code, Some(2));
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("c.toml:4") && err.contains("onnx.threads") && err.contains("`runtime`"),
+        "{err}"
+    );
+    // A wrong type is reported at the section's key, not at a stage.
+    let (code, err) = check(&format!(
+        "extends = \"{}\"\n[onnx]\nruntime = 3\n",
+        onnx.display()
+    ));
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("c.toml:3") && err.contains("onnx.runtime"),
+        "{err}"
+    );
+    // A section no enabled stage reads is an error, as an unused `[defaults]` key is.
+    let (code, err) = check(&format!(
+        "extends = \"{}\"\n[onnx]\nruntime = \"x.so\"\n",
+        plain.display()
+    ));
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("c.toml:2")
+            && err.contains("saliency.u2net")
+            && err.contains("segment.fastsam"),
         "{err}"
     );
 }
@@ -437,4 +530,59 @@ fn onnx_timing() {
         )
     });
     println!("fastsam_tiny 640x480: letterbox+input {pre:.2} ms, inference {inf:.2} ms, postprocess {post:.2} ms");
+}
+
+#[test]
+fn a_model_of_the_wrong_layout_is_one_line_and_exit_2() {
+    let Some(runtime) = python_runtime() else {
+        return;
+    };
+    let d = crate::tmp();
+    let dir = models(d.path());
+    let (r, _) = rendered();
+    guider::io_vision::save_rgb_png(&d.path().join("rgb.png"), &r.rgb).unwrap();
+    guider::io_vision::save_depth_png(&d.path().join("depth.png"), &r.depth).unwrap();
+    let (_, cam) = guider_render::test_scenes::five_objects().unwrap();
+    guider::io_vision::save_camera_info(&d.path().join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
+    let u2net = dir.join("u2net_tiny.onnx");
+    let fastsam = dir.join("fastsam_tiny.onnx");
+    let cfg = d.path().join("swap.toml");
+    // Each cue is given the other cue's model.
+    for (stage, kind, model, expect) in [
+        ("instances", "segment.fastsam", &u2net, "[1, 4 + 1 + nm, N]"),
+        ("saliency", "saliency.u2net", &fastsam, "[1, 1, h, w]"),
+    ] {
+        std::fs::write(
+            &cfg,
+            format!(
+                "extends = \"{}\"\n[onnx]\nruntime = \"{}\"\n[stages.{stage}]\nkind = \"{kind}\"\nmodel = \"{}\"\n",
+                crate::root().join("configs/guider.toml").display(),
+                runtime.display(),
+                model.display()
+            ),
+        )
+        .unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_guider"))
+            .arg("perceive")
+            .arg("--rgb")
+            .arg(d.path().join("rgb.png"))
+            .arg("--depth")
+            .arg(d.path().join("depth.png"))
+            .arg("--camera")
+            .arg(d.path().join("camera.yaml"))
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(d.path().join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{kind}: {err}");
+        assert_eq!(err.lines().count(), 1, "{kind}: {err}");
+        assert!(
+            err.contains(model.to_str().unwrap()) && err.contains(expect),
+            "{kind}: {err}"
+        );
+    }
 }

@@ -98,3 +98,76 @@ fn duplicate_names_are_an_error_naming_both() {
         "{e}"
     );
 }
+
+#[test]
+fn the_onnx_section_reaches_both_onnx_cues() {
+    guider::link_plugins();
+    let reg = Registry::global().unwrap();
+    let names: Vec<&str> = reg.sections().map(|s| s.name).collect();
+    assert_eq!(names, vec!["onnx"]);
+    let onnx = reg.section("onnx").unwrap();
+    assert_eq!(onnx.plugins, &["saliency.u2net", "segment.fastsam"]);
+    let keys: Vec<&str> = onnx.params.iter().map(|p| p.key).collect();
+    assert_eq!(keys, vec!["runtime"]);
+    let listing = guider::commands::plugins().unwrap();
+    assert!(
+        listing.contains("[onnx] (config section)")
+            && listing.contains("reaches: saliency.u2net, segment.fastsam"),
+        "{listing}"
+    );
+}
+
+#[test]
+fn bad_sections_are_refused_at_start_up() {
+    guider::link_plugins();
+    let reg = Registry::global().unwrap();
+    let specs = || reg.iter().collect::<Vec<_>>();
+    const RUNTIME: guider_core::ParamSpec = guider_cues::onnx_runtime::RUNTIME_PARAM;
+    static CORE_NAME: guider_core::SectionSpec = guider_core::SectionSpec {
+        name: "stages",
+        description: "-",
+        params: &[],
+        plugins: &[],
+        module: "test",
+    };
+    static UNKNOWN_PLUGIN: guider_core::SectionSpec = guider_core::SectionSpec {
+        name: "x",
+        description: "-",
+        params: &[RUNTIME],
+        plugins: &["no.such_plugin"],
+        module: "test",
+    };
+    static NOT_A_PARAM: guider_core::SectionSpec = guider_core::SectionSpec {
+        name: "x",
+        description: "-",
+        params: &[RUNTIME],
+        plugins: &["nav.base_layer"],
+        module: "test",
+    };
+    static FINE: guider_core::SectionSpec = guider_core::SectionSpec {
+        name: "x",
+        description: "-",
+        params: &[RUNTIME],
+        plugins: &["saliency.u2net"],
+        module: "test",
+    };
+    let err = |s: &'static guider_core::SectionSpec, t: &'static guider_core::SectionSpec| {
+        Registry::from_specs(specs())
+            .unwrap()
+            .with_sections([s, t])
+            .err()
+            .unwrap_or_default()
+    };
+    assert!(err(&CORE_NAME, &FINE).contains("name of a core table"));
+    assert!(err(&UNKNOWN_PLUGIN, &FINE).contains("unknown plugin `no.such_plugin`"));
+    let e = err(&NOT_A_PARAM, &FINE);
+    assert!(
+        e.contains("`runtime` is not a parameter of plugin `nav.base_layer`"),
+        "{e}"
+    );
+    assert!(err(&FINE, &FINE).contains("registered twice"));
+    assert!(Registry::from_specs(specs())
+        .unwrap()
+        .with_sections([&FINE])
+        .is_ok());
+}
