@@ -79,6 +79,23 @@ pub struct ObjectPoolingConfig {
     /// Height above the table plane a pixel's 3D point needs to count as support; m; default
     /// 0.005 (the plane removal's 5 mm); range [0, inf).
     pub support_height: f64,
+    /// Where an object's 3D centroid comes from (guider's choice, docs/paper-notes.md P34):
+    /// `"cluster"` (default) takes the centroid of the 3D cluster whose points, projected into
+    /// the image, fall most often inside the object's mask (ties to the lower cluster), the
+    /// paper's cluster centroid; `"mask"` takes the mean of the 3D points of the object's
+    /// pixels. Without a clustered cloud wired into `clusters`, or when no cluster point falls
+    /// inside the mask, `"cluster"` falls back to `"mask"`.
+    pub centroid: CentroidFrom,
+}
+
+/// Where an object's 3D centroid comes from (see [`ObjectPoolingConfig::centroid`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CentroidFrom {
+    /// The centroid of the 3D cluster the object's mask holds most points of.
+    Cluster,
+    /// The mean 3D point of the object's pixels.
+    Mask,
 }
 
 impl Default for ObjectPoolingConfig {
@@ -94,6 +111,7 @@ impl Default for ObjectPoolingConfig {
             regroup: Regroup::Instance,
             min_support: 0.5,
             support_height: 0.005,
+            centroid: CentroidFrom::Cluster,
         }
     }
 }
@@ -205,6 +223,14 @@ pub const PARAMS: &[ParamSpec] = &[
         default: "0.005",
         range: "[0, inf)",
         doc: "height above the table plane that counts as 3D support",
+    },
+    ParamSpec {
+        key: "centroid",
+        symbol: "-",
+        unit: "-",
+        default: "\"cluster\"",
+        range: "\"cluster\" | \"mask\"",
+        doc: "an object's centroid: its 3D cluster's (clusters wired), or the mean of its pixels' 3D points",
     },
 ];
 
@@ -585,6 +611,57 @@ pub fn support_map(
     s
 }
 
+/// The clustered cloud's points projected into the snapshot's image: per pixel, the labels of
+/// the cluster points that fall on it, to vote for the cluster an object's mask holds.
+struct ClusterPixels<'a> {
+    cloud: &'a guider_core::perception::PointCloud,
+    /// (pixel index, cluster label) of every clustered point in front of the camera, sorted.
+    hits: Vec<(u32, u32)>,
+}
+
+impl<'a> ClusterPixels<'a> {
+    fn new(
+        cloud: &'a guider_core::perception::PointCloud,
+        snap: &guider_core::perception::Snapshot,
+    ) -> Self {
+        let to_cam = snap.pose.inverse();
+        let (w, h) = (snap.depth.width as f64, snap.depth.height as f64);
+        let mut hits: Vec<(u32, u32)> = cloud
+            .points
+            .iter()
+            .zip(&cloud.labels)
+            .filter_map(|(&p, &l)| {
+                let l = u32::try_from(l).ok()?;
+                let [u, v] = snap
+                    .intrinsics
+                    .project(guider_core::vision::transform(&to_cam, p))?;
+                let (u, v) = (u.round(), v.round());
+                (u >= 0.0 && v >= 0.0 && u < w && v < h).then_some(((v * w + u) as u32, l))
+            })
+            .collect();
+        hits.sort_unstable();
+        Self { cloud, hits }
+    }
+
+    /// The centroid of the cluster with the most points projecting inside `mask` (ties to the
+    /// lower cluster); `None` when no point does.
+    fn centroid_of(&self, mask: &guider_core::vision::Mask) -> Option<[f64; 3]> {
+        let mut votes = vec![0usize; self.cloud.centroids.len()];
+        for &(px, l) in &self.hits {
+            if mask.data.get(px as usize).copied().unwrap_or(false) {
+                if let Some(c) = votes.get_mut(l as usize) {
+                    *c += 1;
+                }
+            }
+        }
+        let (best, &n) = votes
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+        (n > 0).then(|| self.cloud.centroids[best])
+    }
+}
+
 /// `perc.object_pooling`: connected-object pooling into the object list, each object with its 3D
 /// centroid and its feasibility verdicts.
 struct PoolingStage {
@@ -610,6 +687,13 @@ impl guider_core::Cue for PoolingStage {
         let support = plane
             .filter(|_| self.cfg.min_support > 0.0)
             .map(|pl| support_map(snap, &pl, self.cfg.support_height));
+        let clustered = ctx
+            .inputs
+            .clouds("clusters")?
+            .into_iter()
+            .find(|c| !c.centroids.is_empty() && c.labels.len() == c.points.len())
+            .filter(|_| self.cfg.centroid == CentroidFrom::Cluster)
+            .map(|c| ClusterPixels::new(c, snap));
         let candidates = crate::candidates::components(&ins.merged);
         let mut labels = vec![NO_INSTANCE; field.p.data.len()];
         for (j, c) in candidates.iter().enumerate() {
@@ -661,7 +745,10 @@ impl guider_core::Cue for PoolingStage {
                 no_depth += 1;
                 continue;
             }
-            let centroid = sum.map(|s| s / n as f64);
+            let centroid = clustered
+                .as_ref()
+                .and_then(|c| c.centroid_of(&o.mask))
+                .unwrap_or(sum.map(|s| s / n as f64));
             // Verdicts: those of the candidate object that overlaps this object most (ties to
             // the lower index).
             let best = overlap
@@ -726,6 +813,7 @@ guider_core::inventory::submit! {
             guider_core::PortSpec { name: "instances", kind: guider_core::PortKind::Instances, many: false, doc: "instance masks (the candidate objects the verdicts refer to)" },
             guider_core::PortSpec { name: "feasibility", kind: guider_core::PortKind::Feasibility, many: true, doc: "feasibility verdicts to attach to each object" },
             guider_core::PortSpec { name: "plane", kind: guider_core::PortKind::Cloud, many: true, doc: "the plane-removal stage (zero or one): with one, a component needs 3D support above its table plane" },
+            guider_core::PortSpec { name: "clusters", kind: guider_core::PortKind::Cloud, many: true, doc: "the clustering stage (zero or one): with one, an object's centroid is its 3D cluster's" },
         ],
         output: guider_core::PortKind::Detections,
         build,
@@ -1051,6 +1139,72 @@ mod tests {
     }
 
     #[test]
+    fn the_centroid_is_the_cluster_the_mask_holds_most_points_of() {
+        use guider_core::perception::{PointCloud, Snapshot};
+        use guider_core::vision::{DepthImage, Intrinsics, Mask, Pose, RgbImage};
+        // Camera at the origin looking along +z (identity pose), f = 10 px, principal point
+        // (5, 5): a point (x, y, 1) projects to (10 x + 5, 10 y + 5).
+        let snap = Snapshot {
+            t_ns: 0,
+            rgb: RgbImage {
+                width: 10,
+                height: 10,
+                data: vec![[0; 3]; 100],
+            },
+            depth: DepthImage {
+                width: 10,
+                height: 10,
+                mm: vec![1000; 100],
+            },
+            intrinsics: Intrinsics {
+                width: 10,
+                height: 10,
+                fx: 10.0,
+                fy: 10.0,
+                cx: 5.0,
+                cy: 5.0,
+            },
+            pose: Pose::identity(),
+        };
+        // Cluster 0: two points on pixels (1, 1) and (2, 1); cluster 1: three points on (3, 1)
+        // and (8, 8); a noise point on (1, 1); a point behind the camera.
+        let cloud = PointCloud {
+            points: vec![
+                [-0.4, -0.4, 1.0],
+                [-0.3, -0.4, 1.0],
+                [-0.2, -0.4, 1.0],
+                [-0.2, -0.4, 1.0],
+                [0.3, 0.3, 1.0],
+                [-0.4, -0.4, 1.0],
+                [0.0, 0.0, -1.0],
+            ],
+            labels: vec![0, 0, 1, 1, 1, -1, 1],
+            centroids: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            ..Default::default()
+        };
+        let px = ClusterPixels::new(&cloud, &snap);
+        let mask = |on: &[(usize, usize)]| {
+            let mut m = Mask::empty(10, 10);
+            for &(u, v) in on {
+                m.data[v * 10 + u] = true;
+            }
+            m
+        };
+        // Row 1, pixels 1..=3: two votes for cluster 0, two for cluster 1: the tie goes to 0.
+        assert_eq!(
+            px.centroid_of(&mask(&[(1, 1), (2, 1), (3, 1)])),
+            Some([1.0, 2.0, 3.0])
+        );
+        // With (8, 8) too, cluster 1 has three.
+        assert_eq!(
+            px.centroid_of(&mask(&[(1, 1), (2, 1), (3, 1), (8, 8)])),
+            Some([4.0, 5.0, 6.0])
+        );
+        // No cluster point inside (the noise point does not vote): no cluster centroid.
+        assert_eq!(px.centroid_of(&mask(&[(5, 5), (0, 0)])), None);
+    }
+
+    #[test]
     fn config_ranges() {
         let cfg = ObjectPoolingConfig::default();
         assert!(cfg.validate().is_ok());
@@ -1069,6 +1223,12 @@ mod tests {
         let t: toml::Table = toml::from_str("n_min = 20\notsu = false").unwrap();
         let p: ObjectPoolingConfig = guider_core::params::parse(&t).unwrap();
         assert!(p.n_min == 20 && !p.otsu && p.g_max == 0.7);
+        let t: toml::Table = toml::from_str("centroid = \"mask\"").unwrap();
+        let p: ObjectPoolingConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!(p.centroid, CentroidFrom::Mask);
+        let t: toml::Table = toml::from_str("centroid = \"cloud\"").unwrap();
+        let e = guider_core::params::parse::<ObjectPoolingConfig>(&t).unwrap_err();
+        assert_eq!(e.key, "centroid");
         let keys: Vec<_> = PARAMS.iter().map(|p| p.key).collect();
         assert_eq!(
             keys,
@@ -1082,7 +1242,8 @@ mod tests {
                 "g_max",
                 "regroup",
                 "min_support",
-                "support_height"
+                "support_height",
+                "centroid"
             ]
         );
     }

@@ -274,12 +274,11 @@ fn five_objects_each_found_once() {
     }
     for i in 1..names.len() {
         assert_eq!(matched[i].len(), 1, "{}: {:?}", names[i], matched);
-        // The drill's mask holds its handle and base but not its barrel (the region growing
-        // stops at the depth step between them), so its centroid is 2.2 cm off: bounded here
-        // at 3 cm, not the 1 cm of the simple shapes (a known gap, see the issue note).
-        let bound = if names[i] == "drill" { 0.03 } else { 0.01 };
+        // The drill's pooled mask holds its handle and base but not its barrel (the region
+        // growing stops at the depth step between them); its centroid is its 3D cluster's,
+        // which holds the barrel too (the mask's own points are 2.2 cm off).
         assert!(
-            matched[i][0].1 < bound,
+            matched[i][0].1 < 0.01,
             "{}: centroid {} m from the truth",
             names[i],
             matched[i][0].1
