@@ -321,10 +321,15 @@ impl KdTree {
                 }
             }
         }
-        let core = s.best.last().map_or(0.0, |e| f64::from_bits(e.0).sqrt());
+        let kth = s.best.last().map_or(0, |e| e.0);
+        let core = f64::from_bits(kth).sqrt();
+        // d ≤ kth gives sqrt(d) ≤ core (sqrt is monotone) and d > kth · LOOSE gives
+        // sqrt(d) > core (the relative gap, 5e-16, exceeds two ulps), so only the entries in
+        // between need their square root rounded and compared.
+        let beyond = (f64::from_bits(kth) * LOOSE).to_bits();
         found.clear();
         for &(bits, p) in s.best.iter().chain(&s.extra) {
-            if f64::from_bits(bits).sqrt() <= core {
+            if bits <= kth || (bits <= beyond && f64::from_bits(bits).sqrt() <= core) {
                 found.push(p);
             }
         }

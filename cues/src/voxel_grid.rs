@@ -138,10 +138,11 @@ const PACK_BITS: u32 = 21;
 /// `(key, input index)` of every finite point, sorted by key, then index.
 ///
 /// Hand-written rather than a plain sort of `([i64; 3], usize)`: when every axis's key range fits
-/// in 21 bits (any real scene), the three keys are packed, offset by their minima, into one `u64`
-/// whose integer order is the lexicographic order of the keys, and `(u64, u32)` pairs are sorted
-/// in parallel: about six times faster on a 640×480 cloud. The pairs are unique (the index), so
-/// the unstable parallel sort gives the same order on any thread count.
+/// in 21 bits (any real scene), the three keys are packed, offset by their minima and each in as
+/// many bits as its range needs, into one `u64` whose integer order is the lexicographic order of
+/// the keys, and the `(u64, u32)` pairs, built in index order, are sorted by a stable LSD radix
+/// sort on the packed bits (three 11-bit passes for a tabletop cloud at 2 mm), so that equal keys
+/// keep their index order: the same order as sorting by (key, index), with no comparison.
 fn sorted_keys(points: &[[f64; 3]], leaf: f64) -> Vec<([i64; 3], usize)> {
     use rayon::prelude::*;
     let keys: Vec<Option<[i64; 3]>> = points.par_iter().map(|&p| voxel_key(p, leaf)).collect();
@@ -164,32 +165,68 @@ fn sorted_keys(points: &[[f64; 3]], leaf: f64) -> Vec<([i64; 3], usize)> {
         keyed.par_sort_unstable();
         return keyed;
     }
-    let mut packed: Vec<(u64, u32)> = keys
+    // Bits per axis: enough for the axis's range (at most PACK_BITS).
+    let bits = [0, 1, 2].map(|a| {
+        let range = if lo[a] > hi[a] {
+            0
+        } else {
+            hi[a].abs_diff(lo[a])
+        };
+        u64::BITS - range.leading_zeros()
+    });
+    let (shift1, shift0) = (bits[2], bits[1] + bits[2]);
+    let packed: Vec<(u64, u32)> = keys
         .iter()
         .enumerate()
         .filter_map(|(i, k)| {
             k.map(|k| {
                 let d = |a: usize| k[a].abs_diff(lo[a]);
-                (
-                    (d(0) << (2 * PACK_BITS)) | (d(1) << PACK_BITS) | d(2),
-                    i as u32,
-                )
+                ((d(0) << shift0) | (d(1) << shift1) | d(2), i as u32)
             })
         })
         .collect();
-    packed.par_sort_unstable();
-    let mask = (1u64 << PACK_BITS) - 1;
+    let packed = radix_sort(packed, bits.iter().sum());
+    let mask = |b: u32| (1u64 << b) - 1;
     packed
         .into_iter()
         .map(|(p, i)| {
             let k = [
-                lo[0] + (p >> (2 * PACK_BITS)) as i64,
-                lo[1] + ((p >> PACK_BITS) & mask) as i64,
-                lo[2] + (p & mask) as i64,
+                lo[0] + (p >> shift0) as i64,
+                lo[1] + ((p >> shift1) & mask(bits[1])) as i64,
+                lo[2] + (p & mask(bits[2])) as i64,
             ];
             (k, i as usize)
         })
         .collect()
+}
+
+/// Stable LSD radix sort of `(key, index)` pairs by the low `key_bits` bits of the key (the
+/// others zero), 11 bits per pass: pairs with equal keys keep their order.
+fn radix_sort(mut v: Vec<(u64, u32)>, key_bits: u32) -> Vec<(u64, u32)> {
+    const DIGIT: u32 = 11;
+    let mut tmp = vec![(0u64, 0u32); v.len()];
+    let mut shift = 0;
+    while shift < key_bits {
+        let mut count = vec![0usize; 1 << DIGIT];
+        let digit = |k: u64| ((k >> shift) & ((1 << DIGIT) - 1)) as usize;
+        for &(k, _) in &v {
+            count[digit(k)] += 1;
+        }
+        let mut at = 0;
+        for c in count.iter_mut() {
+            let n = *c;
+            *c = at;
+            at += n;
+        }
+        for &e in &v {
+            let d = digit(e.0);
+            tmp[count[d]] = e;
+            count[d] += 1;
+        }
+        std::mem::swap(&mut v, &mut tmp);
+        shift += DIGIT;
+    }
+    v
 }
 
 /// Voxel-grid down-sampling: one point per occupied voxel of edge `leaf` (m), the mean of its
@@ -270,7 +307,7 @@ mod tests {
         fn voxels_partition_the_finite_points(
             pts in proptest::collection::vec(
                 proptest::array::uniform3(-2.0f64..2.0), 0..200),
-            leaf in 0.05f64..1.0,
+            leaf in prop_oneof![0.05f64..1.0, 0.0002f64..0.002],
         ) {
             let v = Voxels::new(&pts, leaf).unwrap();
             // Keys strictly increase, every point is in exactly one voxel, centroids lie in
@@ -290,6 +327,17 @@ mod tests {
                     let lo = v.keys[i][a] as f64 * leaf;
                     prop_assert!(v.points[i][a] >= lo - 1e-9 && v.points[i][a] <= lo + leaf + 1e-9);
                 }
+            }
+            // The radix-sorted keys are a plain sort by (key, index).
+            let mut naive: Vec<([i64; 3], usize)> = pts
+                .iter()
+                .enumerate()
+                .filter_map(|(i, p)| voxel_key(*p, leaf).map(|k| (k, i)))
+                .collect();
+            naive.sort();
+            prop_assert_eq!(sorted_keys(&pts, leaf), naive);
+            for i in 0..v.len() {
+                prop_assert!(v.members(i).windows(2).all(|w| w[0] < w[1]));
             }
             // Reversing the input changes nothing but rounding.
             let rev: Vec<_> = pts.iter().rev().copied().collect();
