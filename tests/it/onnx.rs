@@ -81,6 +81,38 @@ fn models(dir: &Path) -> PathBuf {
     dir.to_path_buf()
 }
 
+/// Writes the rendered five-object scene (no depth noise) into `dir` as `guider perceive` reads
+/// it: rgb.png, depth.png, camera.yaml.
+fn write_scene(dir: &Path) {
+    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
+    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
+    guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
+    guider::io_vision::save_depth_png(&dir.join("depth.png"), &r.depth).unwrap();
+    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &cam.intrinsics, "d435i")
+        .unwrap();
+}
+
+/// `guider perceive` on the scene [`write_scene`] left in `dir`, with a config and an optional
+/// environment variable.
+fn perceive_cli(dir: &Path, cfg: &Path, env: Option<(&str, &str)>) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_guider"));
+    c.arg("perceive")
+        .arg("--rgb")
+        .arg(dir.join("rgb.png"))
+        .arg("--depth")
+        .arg(dir.join("depth.png"))
+        .arg("--camera")
+        .arg(dir.join("camera.yaml"))
+        .arg("--config")
+        .arg(cfg)
+        .arg("--out")
+        .arg(dir.join("out"));
+    if let Some((k, v)) = env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
 #[test]
 fn u2net_saliency_equals_python_onnxruntime_after_the_papers_post_processing() {
     let Some(runtime) = python_runtime() else {
@@ -183,30 +215,8 @@ fn a_missing_model_or_runtime_is_one_line_and_exit_2() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Running names the missing file.
-    let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
-    let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
-    guider::io_vision::save_rgb_png(&d.path().join("rgb.png"), &r.rgb).unwrap();
-    guider::io_vision::save_depth_png(&d.path().join("depth.png"), &r.depth).unwrap();
-    guider::io_vision::save_camera_info(&d.path().join("camera.yaml"), &cam.intrinsics, "d435i")
-        .unwrap();
-    let run = |env: Option<(&str, &str)>| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_guider"));
-        c.arg("perceive")
-            .arg("--rgb")
-            .arg(d.path().join("rgb.png"))
-            .arg("--depth")
-            .arg(d.path().join("depth.png"))
-            .arg("--camera")
-            .arg(d.path().join("camera.yaml"))
-            .arg("--config")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(d.path().join("out"));
-        if let Some((k, v)) = env {
-            c.env(k, v);
-        }
-        c.output().unwrap()
-    };
+    write_scene(d.path());
+    let run = |env: Option<(&str, &str)>| perceive_cli(d.path(), &cfg, env);
     let o = run(None);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -271,11 +281,12 @@ fn a_missing_model_or_runtime_is_one_line_and_exit_2() {
     );
 }
 
-/// `guider check` on a config text; (exit code, stderr).
-fn check(text: &str) -> (Option<i32>, String) {
+/// `guider check` on `extends = "<base>"` followed by `body`, written to `c.toml`; (exit code,
+/// stderr).
+fn check(base: &Path, body: &str) -> (Option<i32>, String) {
     let d = crate::tmp();
     let cfg = d.path().join("c.toml");
-    std::fs::write(&cfg, text).unwrap();
+    std::fs::write(&cfg, format!("extends = \"{}\"\n{body}", base.display())).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_guider"))
         .arg("check")
         .arg(&cfg)
@@ -292,16 +303,10 @@ fn the_onnx_section_is_checked_like_a_stage() {
     let onnx = crate::root().join("configs/guider-onnx.toml");
     let plain = crate::root().join("configs/guider.toml");
     // Valid: the runtime need not exist for `check` (it is opened when the cue is set up).
-    let (code, err) = check(&format!(
-        "extends = \"{}\"\n[onnx]\nruntime = \"/opt/ort/libonnxruntime.so\"\n",
-        onnx.display()
-    ));
+    let (code, err) = check(&onnx, "[onnx]\nruntime = \"/opt/ort/libonnxruntime.so\"\n");
     assert_eq!(code, Some(0), "{err}");
     // An unknown key is reported at its line with the keys the section takes.
-    let (code, err) = check(&format!(
-        "extends = \"{}\"\n[onnx]\nruntime = \"x.so\"\nthreads = 4\n",
-        onnx.display()
-    ));
+    let (code, err) = check(&onnx, "[onnx]\nruntime = \"x.so\"\nthreads = 4\n");
     assert_eq!(code, Some(2));
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(
@@ -309,20 +314,14 @@ fn the_onnx_section_is_checked_like_a_stage() {
         "{err}"
     );
     // A wrong type is reported at the section's key, not at a stage.
-    let (code, err) = check(&format!(
-        "extends = \"{}\"\n[onnx]\nruntime = 3\n",
-        onnx.display()
-    ));
+    let (code, err) = check(&onnx, "[onnx]\nruntime = 3\n");
     assert_eq!(code, Some(2));
     assert!(
         err.contains("c.toml:3") && err.contains("onnx.runtime"),
         "{err}"
     );
     // A section no enabled stage reads is an error, as an unused `[defaults]` key is.
-    let (code, err) = check(&format!(
-        "extends = \"{}\"\n[onnx]\nruntime = \"x.so\"\n",
-        plain.display()
-    ));
+    let (code, err) = check(&plain, "[onnx]\nruntime = \"x.so\"\n");
     assert_eq!(code, Some(2));
     assert!(
         err.contains("c.toml:2")
@@ -539,12 +538,7 @@ fn a_model_of_the_wrong_layout_is_one_line_and_exit_2() {
     };
     let d = crate::tmp();
     let dir = models(d.path());
-    let (r, _) = rendered();
-    guider::io_vision::save_rgb_png(&d.path().join("rgb.png"), &r.rgb).unwrap();
-    guider::io_vision::save_depth_png(&d.path().join("depth.png"), &r.depth).unwrap();
-    let (_, cam) = guider_render::test_scenes::five_objects().unwrap();
-    guider::io_vision::save_camera_info(&d.path().join("camera.yaml"), &cam.intrinsics, "d435i")
-        .unwrap();
+    write_scene(d.path());
     let u2net = dir.join("u2net_tiny.onnx");
     let fastsam = dir.join("fastsam_tiny.onnx");
     let cfg = d.path().join("swap.toml");
@@ -563,20 +557,7 @@ fn a_model_of_the_wrong_layout_is_one_line_and_exit_2() {
             ),
         )
         .unwrap();
-        let o = Command::new(env!("CARGO_BIN_EXE_guider"))
-            .arg("perceive")
-            .arg("--rgb")
-            .arg(d.path().join("rgb.png"))
-            .arg("--depth")
-            .arg(d.path().join("depth.png"))
-            .arg("--camera")
-            .arg(d.path().join("camera.yaml"))
-            .arg("--config")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(d.path().join("out"))
-            .output()
-            .unwrap();
+        let o = perceive_cli(d.path(), &cfg, None);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{kind}: {err}");
         assert_eq!(err.lines().count(), 1, "{kind}: {err}");
