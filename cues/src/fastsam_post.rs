@@ -1067,22 +1067,8 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "true | false",
         doc: "assemble masks at image resolution (process_mask_native), as FastSAM does",
     },
-    ParamSpec {
-        key: "max_area_fraction",
-        symbol: "-",
-        unit: "1",
-        default: "0.25",
-        range: "(0, 1]",
-        doc: "masks covering more than this fraction of the image are dropped",
-    },
-    ParamSpec {
-        key: "tau_conf",
-        symbol: "τ_conf",
-        unit: "1",
-        default: "0.4",
-        range: "[0, 1]",
-        doc: "masks whose confidence is below τ_conf are dropped",
-    },
+    crate::prompted_segmentation::MAX_AREA_FRACTION_PARAM,
+    crate::prompted_segmentation::TAU_CONF_PARAM,
 ];
 
 #[cfg(test)]

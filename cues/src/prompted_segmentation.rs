@@ -108,25 +108,33 @@ impl PromptedSegmentationConfig {
     }
 }
 
+/// The paper's area filter on a prompted mask ("more than 25 %"), shared by every prompted
+/// segmentation cue.
+pub const MAX_AREA_FRACTION_PARAM: ParamSpec = ParamSpec {
+    key: "max_area_fraction",
+    symbol: "-",
+    unit: "1",
+    default: "0.25",
+    range: "(0, 1]",
+    doc: "masks covering more than this fraction of the image are dropped",
+};
+
+/// The paper's confidence filter on a prompted mask (τ_conf = 0.4), shared by every prompted
+/// segmentation cue.
+pub const TAU_CONF_PARAM: ParamSpec = ParamSpec {
+    key: "tau_conf",
+    symbol: "τ_conf",
+    unit: "1",
+    default: "0.4",
+    range: "[0, 1]",
+    doc: "masks whose confidence is below τ_conf are dropped",
+};
+
 /// The parameters of `manip.prompted_segmentation`, in the order of
 /// [`PromptedSegmentationConfig`].
 pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec {
-        key: "max_area_fraction",
-        symbol: "-",
-        unit: "1",
-        default: "0.25",
-        range: "(0, 1]",
-        doc: "masks covering more than this fraction of the image are dropped",
-    },
-    ParamSpec {
-        key: "tau_conf",
-        symbol: "τ_conf",
-        unit: "1",
-        default: "0.4",
-        range: "[0, 1]",
-        doc: "masks whose confidence is below τ_conf are dropped",
-    },
+    MAX_AREA_FRACTION_PARAM,
+    TAU_CONF_PARAM,
     ParamSpec {
         key: "step_abs",
         symbol: "-",

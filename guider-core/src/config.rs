@@ -711,6 +711,16 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// For a path parameter `p` (unit `path`), resolves a relative path in `v` against the folder
+    /// of the file that set the dotted key `key`; an empty path keeps its meaning ("use the
+    /// built-in"), and other parameters are left alone.
+    fn resolve_param(&self, p: &crate::params::ParamSpec, key: &str, v: &mut toml::Value) {
+        if let (true, toml::Value::String(s)) = (p.unit == "path", v) {
+            if !s.is_empty() && Path::new(s.as_str()).is_relative() {
+                *s = resolve_path(&self.at(key).file, Path::new(s.as_str()));
+            }
+        }
+    }
     /// The location of a dotted key, or of its nearest enclosing table.
     fn at(&self, key: &str) -> Location {
         let mut k = key.to_string();
@@ -1190,14 +1200,9 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             }
         }
         // Parameters whose unit is `path` resolve against the folder of the file that set them.
-        for p in spec.params.iter().filter(|p| p.unit == "path") {
-            if let Some(toml::Value::String(s)) = t.get_mut(p.key) {
-                let rel = Path::new(s.as_str());
-                // An empty path keeps its meaning ("use the built-in"); only real paths resolve.
-                if !s.is_empty() && rel.is_relative() {
-                    let origin = cx.at(&format!("{key}.{}", p.key)).file;
-                    *s = resolve_path(&origin, rel);
-                }
+        for p in spec.params {
+            if let Some(v) = t.get_mut(p.key) {
+                cx.resolve_param(p, &format!("{key}.{}", p.key), v);
             }
         }
         // Then the plugin sections that reach this plugin, then `[defaults]`.
@@ -1215,12 +1220,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                     continue;
                 }
                 let mut v = v.clone();
-                if let (true, toml::Value::String(s)) = (p.unit == "path", &mut v) {
-                    if !s.is_empty() && Path::new(s.as_str()).is_relative() {
-                        let origin = cx.at(&format!("{}.{}", sec.name, p.key)).file;
-                        *s = resolve_path(&origin, Path::new(s.as_str()));
-                    }
-                }
+                cx.resolve_param(p, &format!("{}.{}", sec.name, p.key), &mut v);
                 t.insert(p.key.to_string(), v);
                 from_section.insert(p.key, sec.name);
             }
@@ -1234,12 +1234,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 continue;
             }
             let mut v = v.clone();
-            if let (true, toml::Value::String(s)) = (p.unit == "path", &mut v) {
-                if !s.is_empty() && Path::new(s.as_str()).is_relative() {
-                    let origin = cx.at(&format!("defaults.{}", p.key)).file;
-                    *s = resolve_path(&origin, Path::new(s.as_str()));
-                }
-            }
+            cx.resolve_param(p, &format!("defaults.{}", p.key), &mut v);
             t.insert(p.key.to_string(), v);
         }
         let stage = (spec.build)(&t).map_err(|e| {

@@ -304,8 +304,6 @@ impl Pipeline {
         let n = self.plan.stages.len();
         let fired = &self.fired;
         let (ancestors, descendants) = (&self.ancestors, &self.descendants);
-        let wiring: Vec<Vec<(&'static str, Vec<usize>)>> =
-            self.plan.stages.iter().map(|s| s.inputs.clone()).collect();
         let cells: Vec<RwLock<&mut PlannedStage>> =
             self.plan.stages.iter_mut().map(RwLock::new).collect();
         let waiting: Vec<AtomicUsize> = (0..n)
@@ -317,7 +315,6 @@ impl Pipeline {
             tick,
             t_ns,
             dt_ns,
-            wiring: &wiring,
             ancestors,
             descendants,
             fired,
@@ -360,7 +357,6 @@ struct Graph<'p, 's> {
     tick: u64,
     t_ns: i64,
     dt_ns: i64,
-    wiring: &'p [Vec<(&'static str, Vec<usize>)>],
     ancestors: &'p [Vec<usize>],
     descendants: &'p [Vec<usize>],
     fired: &'p [bool],
@@ -386,7 +382,10 @@ impl<'p> Graph<'p, '_> {
                 view[*j] = Some(&***g);
             }
             let view = Sparse(view);
-            let inputs = inputs_of(&view, &self.wiring[i]);
+            let mut guard = self.cells[i].write().unwrap_or_else(|p| p.into_inner());
+            // The stage's own wiring is read while its state is written: disjoint fields.
+            let me: &mut PlannedStage = &mut guard;
+            let inputs = inputs_of(&view, &me.inputs);
             let ctx = TickContext {
                 tick: self.tick,
                 t_ns: self.t_ns,
@@ -394,7 +393,6 @@ impl<'p> Graph<'p, '_> {
                 obs: self.obs,
                 inputs: &inputs,
             };
-            let mut me = self.cells[i].write().unwrap_or_else(|p| p.into_inner());
             me.stage.fire(&ctx)
         };
         let ok = result.is_ok();
