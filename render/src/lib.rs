@@ -54,8 +54,10 @@
 //! ```
 
 mod camera;
+pub mod catalogue;
 mod centroid;
 mod error;
+pub mod footprint;
 pub mod noise;
 mod pose_serde;
 mod raycast;
@@ -67,8 +69,10 @@ pub mod test_scenes;
 mod tests;
 
 pub use camera::{d435i_640x480, look_at, Camera, MAX_IMAGE_SIDE, MAX_PIXELS, PIXEL_CENTRE};
+pub use catalogue::{CatalogueObject, ObjectClass, PhysicalTruth, CLASSES};
 pub use centroid::visible_centroids;
 pub use error::RenderError;
+pub use footprint::Footprint;
 pub use noise::{DepthNoise, PARAMS};
 pub use render::{render, Rendered, MAX_RAY_LENGTH};
 pub use scene::{
