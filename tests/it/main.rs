@@ -17,6 +17,7 @@ mod recording;
 mod registry;
 mod scheduler;
 mod suction;
+mod u2net_real;
 mod variants;
 
 /// A fresh temporary folder.

@@ -13,7 +13,7 @@ use guider_cues::saliency_u2net::{postprocess, preprocess, U2NetConfig};
 
 /// The runtime library of the Python `onnxruntime` wheel, or `None` (with a notice) when Python,
 /// `onnx` or `onnxruntime` is missing and the runtime is not required.
-fn python_runtime() -> Option<PathBuf> {
+pub(crate) fn python_runtime() -> Option<PathBuf> {
     let out = Command::new("python3")
         .args([
             "-c",
@@ -42,7 +42,7 @@ fn python_runtime() -> Option<PathBuf> {
     }
 }
 
-fn python(args: &[&std::ffi::OsStr]) {
+pub(crate) fn python(args: &[&std::ffi::OsStr]) {
     let o = Command::new("python3").args(args).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
@@ -83,7 +83,7 @@ fn models(dir: &Path) -> PathBuf {
 
 /// Writes the rendered five-object scene (no depth noise) into `dir` as `guider perceive` reads
 /// it: rgb.png, depth.png, camera.yaml.
-fn write_scene(dir: &Path) {
+pub(crate) fn write_scene(dir: &Path) {
     let (scene, cam) = guider_render::test_scenes::five_objects().unwrap();
     let r = guider_render::render(&scene, &cam, &guider_render::DepthNoise::none(), 1).unwrap();
     guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &r.rgb).unwrap();
@@ -94,7 +94,7 @@ fn write_scene(dir: &Path) {
 
 /// `guider perceive` on the scene [`write_scene`] left in `dir`, with a config and an optional
 /// environment variable.
-fn perceive_cli(dir: &Path, cfg: &Path, env: Option<(&str, &str)>) -> std::process::Output {
+pub(crate) fn perceive_cli(dir: &Path, cfg: &Path, env: Option<(&str, &str)>) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_guider"));
     c.arg("perceive")
         .arg("--rgb")

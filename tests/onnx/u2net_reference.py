@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The U²-Net cue computed in Python with onnxruntime, to check guider's `saliency.u2net`.
 
-usage: u2net_reference.py MODEL.onnx IMAGE.npy OUT_S.npy
+usage: u2net_reference.py MODEL.onnx IMAGE.npy OUT_S.npy [--d0 OUT_D0.npy] [--tau T --mask OUT_B.npy]
 
 IMAGE.npy holds the RGB image as float32 (H, 3·W), rows of r, g, b triples (what guider's
 `npy::write_f32_2d` writes), so that no image library is needed.
@@ -10,9 +10,13 @@ Pre-processing as the U²-Net reference code and rembg (docs/paper-notes.md O1):
 with half-pixel centres (OpenCV INTER_LINEAR, written out in numpy here so that no OpenCV is
 needed), divide by the image's maximum, ImageNet mean and standard deviation, NCHW. The first
 output (d0) is resized back to the image size the same way, stretched (S - min)/(max - min + 1e-8)
-and written as a float32 (H, W) .npy file.
+and written as a float32 (H, W) .npy file. `--d0` also writes the model's raw d0 (h, w) before
+any post-processing, `--mask` the mask B = S > τ as float32 0/1 (H, W).
+
+Used by tests/it/onnx.rs (a tiny stand-in model) and tests/it/u2net_real.rs (the real U²-Net-p
+and U²-Net weights that scripts/fetch_models.py puts in models/).
 """
-import sys
+import argparse
 
 import numpy as np
 import onnxruntime as ort
@@ -36,7 +40,15 @@ def resize_bilinear(planes, dw, dh):
 
 
 def main():
-    model, image, out = sys.argv[1:4]
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("model")
+    ap.add_argument("image")
+    ap.add_argument("out_s")
+    ap.add_argument("--d0", help="also write the raw first output d0 (h, w)")
+    ap.add_argument("--tau", type=float, default=0.9, help="threshold of --mask (default 0.9)")
+    ap.add_argument("--mask", help="also write B = S > tau as float32 0/1")
+    args = ap.parse_args()
+    model, image, out = args.model, args.image, args.out_s
     sess = ort.InferenceSession(model, providers=["CPUExecutionProvider"])
     inp = sess.get_inputs()[0]
     ih, iw = inp.shape[2], inp.shape[3]
@@ -51,9 +63,14 @@ def main():
     std = np.array([0.229, 0.224, 0.225], dtype=np.float32)[:, None, None]
     x = ((x - mean) / std)[None].astype(np.float32)
     d0 = sess.run(None, {inp.name: x})[0][0]  # (1, h, w)
+    if args.d0:
+        np.save(args.d0, np.ascontiguousarray(d0[0], dtype=np.float32))
     s = resize_bilinear(d0.astype(np.float32), w, h)[0].astype(np.float64)
     s = (s - s.min()) / (s.max() - s.min() + 1e-8)
-    np.save(out, np.ascontiguousarray(s, dtype=np.float32))
+    s = np.ascontiguousarray(s, dtype=np.float32)
+    np.save(out, s)
+    if args.mask:
+        np.save(args.mask, (s.astype(np.float64) > args.tau).astype(np.float32))
 
 
 if __name__ == "__main__":
