@@ -18,14 +18,14 @@ use guider_render::{d435i_640x480, look_at, Camera, DepthNoise, Rendered, Scene,
 use crate::onnx::{python, python_runtime};
 
 /// Largest difference allowed between guider's stretched map S and Python onnxruntime's, on the
-/// real weights. Both sides run the same ONNX Runtime library on the same input tensor up to
-/// float32 rounding of the pre-processing (guider and NumPy compute the resize, the division by
-/// the maximum and the normalisation in the same order, so the input differs by at most an ulp or
-/// two); the network's ≈ 100 layers can amplify such an ulp, and the stretch divides by
-/// (max − min) of d0. Measured worst: see docs/models.md (≤ 2e-6 for U²-Net-p here); 1e-4 leaves
-/// headroom for another CPU's kernels and is still 10⁴ times finer than B's threshold band
-/// matters to a perception stage.
-const TOL_S: f32 = 1e-4;
+/// real weights. Both sides run the same ONNX Runtime library on the same input tensor (guider
+/// and NumPy do the resize, the division by the maximum and the normalisation as the same float32
+/// operations in the same order), so the only difference left to allow is float reassociation in
+/// a differently threaded session, ≈ 1e-7 on S ∈ [0, 1]. Measured here: S identical to the bit on
+/// both scenes, for U²-Net-p and U²-Net. The bound is tight enough to see a one-grey-level change
+/// of a single input pixel (it moves S by 3e-5 to 3e-4 on these scenes), let alone dividing by 255
+/// instead of the maximum (0.01 to 0.66).
+const TOL_S: f32 = 1e-6;
 
 /// `models/<name>`, or `None` (with a notice) when it is missing and not required. U²-Net-p is
 /// required under `GUIDER_REQUIRE_ONNX=1`; the full U²-Net never is.
@@ -125,18 +125,11 @@ fn guider_saliency(
     postprocess(d0, iw, ih, r.rgb.width, r.rgb.height, &cfg)
 }
 
-/// What one scene showed: worst |S − S_ref|, pixels where B and B_ref differ, |B|, and the
-/// fraction of B on the objects (the renderer's labels, table and background excluded).
-struct Agreement {
-    worst: f32,
-    b_differs: usize,
-    salient: usize,
-    on_objects: f64,
-}
-
-/// Runs `model_path` on every scene in Rust and in Python and checks that they agree and that B
-/// lies on the objects.
+/// Runs `model_path` on every scene in Rust and in Python and checks that they agree, that B lies
+/// on the objects (at least `min_on_objects` of its pixels) and that it takes whole objects: at
+/// least one object lies at least 75 % inside B.
 fn agrees_with_python(model_path: &Path, runtime: &Path, min_on_objects: f64) {
+    let file = model_path.file_name().unwrap().to_string_lossy().into_owned();
     let mut model = OnnxModel::load(model_path, runtime.to_str().unwrap()).unwrap();
     // The published contract: 1×3×320×320 in, seven maps out, d0 first.
     assert_eq!(layout(&model).unwrap(), ((320, 320), 0));
@@ -153,49 +146,61 @@ fn agrees_with_python(model_path: &Path, runtime: &Path, min_on_objects: f64) {
             .zip(&s_ref)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
+        assert!(worst <= TOL_S, "{file} on {name}: largest difference from Python {worst}");
         // B may differ only where the reference lies within TOL_S of τ.
-        let mut b_differs = 0;
         for (i, (&mine, &theirs)) in b.data.iter().zip(&b_ref).enumerate() {
-            if mine != (theirs > 0.5) {
-                b_differs += 1;
-                assert!(
-                    (s_ref[i] - 0.9).abs() <= TOL_S,
-                    "{name}: B differs at pixel {i} where S_ref = {} is not near τ",
-                    s_ref[i]
-                );
+            assert!(
+                mine == (theirs > 0.5) || (s_ref[i] - 0.9).abs() <= TOL_S,
+                "{file} on {name}: B differs at pixel {i} where S_ref = {} is not near τ",
+                s_ref[i]
+            );
+        }
+        // The renderer's labels: 0 is the floor, i + 1 is scene.objects[i]; the table is not an
+        // object to find.
+        let table = scene.index_of("table").unwrap();
+        let salient = b.count();
+        let mut inside = vec![0usize; scene.objects.len()];
+        for (i, &l) in r.labels.iter().enumerate() {
+            if l > 0 && b.data[i] {
+                inside[l as usize - 1] += 1;
             }
         }
-        // The objects' pixels: label ≥ 1 is an object of the scene; the table is one of them.
-        let table = scene.index_of("table").unwrap() + 1;
-        let object = |i: usize| r.labels[i] != 0 && r.labels[i] as usize != table;
-        let salient = b.count();
-        let on = (0..w * h).filter(|&i| b.data[i] && object(i)).count();
-        let a = Agreement {
-            worst,
-            b_differs,
-            salient,
-            on_objects: on as f64 / salient.max(1) as f64,
-        };
+        let on: usize = (0..scene.objects.len())
+            .filter(|&k| k != table)
+            .map(|k| inside[k])
+            .sum();
+        let covered: Vec<String> = (0..scene.objects.len())
+            .filter(|&k| k != table)
+            .map(|k| {
+                format!(
+                    "{} {:.0} %",
+                    scene.objects[k].name,
+                    100.0 * inside[k] as f64 / r.pixel_count(k).max(1) as f64
+                )
+            })
+            .collect();
+        let on_objects = on as f64 / salient.max(1) as f64;
         eprintln!(
-            "{} on {name}: worst |S - S_ref| = {:.2e}, B differs at {} px, |B| = {} px, {:.1} % of B on objects",
-            model_path.file_name().unwrap().to_string_lossy(),
-            a.worst,
-            a.b_differs,
-            a.salient,
-            100.0 * a.on_objects
+            "{file} on {name}: worst |S - S_ref| = {worst:.1e}, |B| = {salient} px, {:.2} % of B on objects; objects inside B: {}",
+            100.0 * on_objects,
+            covered.join(", ")
         );
-        assert!(a.worst <= TOL_S, "{name}: largest difference from Python {}", a.worst);
-        // The real network finds salient things: B is neither empty nor most of the frame, and
-        // it lies mostly on the objects, not on the table or the floor.
+        // The real network finds salient things: B is neither empty nor most of the frame, it
+        // lies on the objects, not on the table or the floor, and it takes whole objects.
         assert!(
-            a.salient >= 500 && a.salient < w * h / 4,
-            "{name}: {} salient pixels",
-            a.salient
+            salient >= 500 && salient < w * h / 4,
+            "{file} on {name}: {salient} salient pixels"
         );
         assert!(
-            a.on_objects >= min_on_objects,
-            "{name}: only {:.1} % of B on the objects",
-            100.0 * a.on_objects
+            on_objects >= min_on_objects,
+            "{file} on {name}: only {:.1} % of B on the objects",
+            100.0 * on_objects
+        );
+        assert!(
+            (0..scene.objects.len())
+                .any(|k| k != table && inside[k] * 4 >= r.pixel_count(k) * 3),
+            "{file} on {name}: no object lies 75 % inside B ({})",
+            covered.join(", ")
         );
     }
 }
