@@ -94,7 +94,11 @@ pub(crate) fn write_scene(dir: &Path) {
 
 /// `guider perceive` on the scene [`write_scene`] left in `dir`, with a config and an optional
 /// environment variable.
-pub(crate) fn perceive_cli(dir: &Path, cfg: &Path, env: Option<(&str, &str)>) -> std::process::Output {
+pub(crate) fn perceive_cli(
+    dir: &Path,
+    cfg: &Path,
+    env: Option<(&str, &str)>,
+) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_guider"));
     c.arg("perceive")
         .arg("--rgb")

@@ -129,7 +129,11 @@ fn guider_saliency(
 /// on the objects (at least `min_on_objects` of its pixels) and that it takes whole objects: at
 /// least one object lies at least 75 % inside B.
 fn agrees_with_python(model_path: &Path, runtime: &Path, min_on_objects: f64) {
-    let file = model_path.file_name().unwrap().to_string_lossy().into_owned();
+    let file = model_path
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
     let mut model = OnnxModel::load(model_path, runtime.to_str().unwrap()).unwrap();
     // The published contract: 1×3×320×320 in, seven maps out, d0 first.
     assert_eq!(layout(&model).unwrap(), ((320, 320), 0));
@@ -146,7 +150,10 @@ fn agrees_with_python(model_path: &Path, runtime: &Path, min_on_objects: f64) {
             .zip(&s_ref)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        assert!(worst <= TOL_S, "{file} on {name}: largest difference from Python {worst}");
+        assert!(
+            worst <= TOL_S,
+            "{file} on {name}: largest difference from Python {worst}"
+        );
         // B may differ only where the reference lies within TOL_S of τ.
         for (i, (&mine, &theirs)) in b.data.iter().zip(&b_ref).enumerate() {
             assert!(
@@ -197,8 +204,7 @@ fn agrees_with_python(model_path: &Path, runtime: &Path, min_on_objects: f64) {
             100.0 * on_objects
         );
         assert!(
-            (0..scene.objects.len())
-                .any(|k| k != table && inside[k] * 4 >= r.pixel_count(k) * 3),
+            (0..scene.objects.len()).any(|k| k != table && inside[k] * 4 >= r.pixel_count(k) * 3),
             "{file} on {name}: no object lies 75 % inside B ({})",
             covered.join(", ")
         );
@@ -262,7 +268,11 @@ fn guider_u2net_toml_swaps_only_the_saliency_cue_and_loads_without_the_model() {
     let d = crate::tmp();
     let copy = d.path().join("configs");
     std::fs::create_dir_all(copy.join("tools")).unwrap();
-    for f in ["guider.toml", "guider-u2net.toml", "tools/robotiq_2f85.toml"] {
+    for f in [
+        "guider.toml",
+        "guider-u2net.toml",
+        "tools/robotiq_2f85.toml",
+    ] {
         std::fs::copy(configs.join(f), copy.join(f)).unwrap();
     }
     let cfg = copy.join("guider-u2net.toml");
