@@ -288,11 +288,11 @@ fn guider_u2net_toml_swaps_only_the_saliency_cue_and_loads_without_the_model() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
+    // The path resolves against the copied config's folder: <tmp>/configs/../models.
     let missing = d.path().join("models/u2netp.onnx");
     assert!(
-        err.contains("u2netp.onnx") && err.contains("no such file"),
-        "{err} (expected {})",
-        missing.display()
+        err.contains(missing.to_str().unwrap()) && err.contains("no such file"),
+        "{err}"
     );
 }
 
