@@ -439,3 +439,33 @@ proptest! {
         prop_assert!(u >= u0 as f64 && u <= u1 as f64 + 1.0 && v >= v0 as f64 && v <= v1 as f64 + 1.0);
     }
 }
+
+/// 64-bit FNV-1a of the depth image's bytes (little-endian u16s).
+fn depth_hash(r: &Rendered) -> u64 {
+    r.depth.mm.iter().flat_map(|d| d.to_le_bytes()).fold(
+        0xcbf2_9ce4_8422_2325u64,
+        |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3),
+    )
+}
+
+#[test]
+fn d435i_and_none_renders_are_unchanged() {
+    // The hashes were printed by this test on the renderer as it stood before the sensor faults
+    // were added (commit 78443e2, `DepthNoise` with five keys); the presets must keep giving
+    // exactly those depth images, draw for draw.
+    let scene = tabletop();
+    let side = Camera {
+        intrinsics: quarter(),
+        pose: look_at([-0.5, 0.0, H + 0.6], [0.0, 0.0, H], [0.0, 0.0, 1.0]).unwrap(),
+    };
+    let above = top_down(quarter(), 0.0, 0.0, 0.8);
+    let got = [
+        depth_hash(&render(&scene, &side, &DepthNoise::d435i(), 5).unwrap()),
+        depth_hash(&render(&scene, &above, &DepthNoise::d435i(), 6).unwrap()),
+        depth_hash(&render(&scene, &side, &DepthNoise::none(), 0).unwrap()),
+    ];
+    assert_eq!(
+        got,
+        [0xf092_887a_fc92_a071, 0x50bb_0255_cfbd_4e2e, 0x0d2c_55e9_defb_7d3d]
+    );
+}
