@@ -156,7 +156,8 @@ pub const PARAMS: &[ParamSpec] = &[
         unit: "m",
         default: "0.05",
         range: "[-0.5, 0.5]",
-        doc: "second imager's offset along the optical x axis; points it cannot see read 0; 0 = off",
+        doc:
+            "second imager's offset along the optical x axis; points it cannot see read 0; 0 = off",
     },
     ParamSpec {
         key: "flying_pixel",
@@ -325,7 +326,6 @@ impl PixelStream {
         PixelDraws { dropout, normal }
     }
 }
-
 
 /// The fault draws of one pixel: whether it starts a random drop-out event and the event's side,
 /// whether it flies (if beside a discontinuity) and its mixing weight, each uniform in [0, 1).
@@ -537,7 +537,10 @@ mod tests {
         // neighbours' only with side 2 (probability ½): kept = (1 − q)(1 − q/2)³. For f = 0.01,
         // q ≈ f / E[s²] = 0.01 / 2.5 = 0.004 to first order.
         let q = n(0.01, 2).dropout_event_probability();
-        assert!(((1.0 - q) * (1.0 - q / 2.0).powi(3) - 0.99).abs() < 1e-14, "{q}");
+        assert!(
+            ((1.0 - q) * (1.0 - q / 2.0).powi(3) - 0.99).abs() < 1e-14,
+            "{q}"
+        );
         assert!((q - 0.004).abs() < 0.0001, "{q}");
         // B = 3: E[s²] = (1 + 4 + 9)/3 = 14/3.
         let q = n(0.05, 3).dropout_event_probability();

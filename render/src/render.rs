@@ -336,9 +336,7 @@ fn window_fold(
     for v in 0..h {
         for u in 0..w {
             let (a, b) = (u.saturating_sub(r), (u + r).min(w - 1));
-            rows[v * w + u] = z[v * w + a..=v * w + b]
-                .iter()
-                .fold(init, |m, &x| f(m, x));
+            rows[v * w + u] = z[v * w + a..=v * w + b].iter().fold(init, |m, &x| f(m, x));
         }
     }
     let mut out = vec![init; z.len()];

@@ -442,10 +442,13 @@ proptest! {
 
 /// 64-bit FNV-1a of the depth image's bytes (little-endian u16s).
 fn depth_hash(r: &Rendered) -> u64 {
-    r.depth.mm.iter().flat_map(|d| d.to_le_bytes()).fold(
-        0xcbf2_9ce4_8422_2325u64,
-        |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3),
-    )
+    r.depth
+        .mm
+        .iter()
+        .flat_map(|d| d.to_le_bytes())
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
 }
 
 #[test]
@@ -466,6 +469,276 @@ fn d435i_and_none_renders_are_unchanged() {
     ];
     assert_eq!(
         got,
-        [0xf092_887a_fc92_a071, 0x50bb_0255_cfbd_4e2e, 0x0d2c_55e9_defb_7d3d]
+        [
+            0xf092_887a_fc92_a071,
+            0x50bb_0255_cfbd_4e2e,
+            0x0d2c_55e9_defb_7d3d
+        ]
     );
+}
+
+/// The pixels (u, v) with no depth reading.
+fn holes(r: &Rendered) -> Vec<(u32, u32)> {
+    let w = r.depth.width as usize;
+    (0..r.depth.mm.len())
+        .filter(|&i| r.depth.mm[i] == 0)
+        .map(|i| ((i % w) as u32, (i / w) as u32))
+        .collect()
+}
+
+/// Sizes of the 4-connected groups of pixels without a reading.
+fn hole_sizes(r: &Rendered) -> Vec<usize> {
+    let (w, h) = (r.depth.width as usize, r.depth.height as usize);
+    let mut seen = vec![false; w * h];
+    let mut sizes = Vec::new();
+    for start in 0..w * h {
+        if seen[start] || r.depth.mm[start] != 0 {
+            continue;
+        }
+        let (mut stack, mut n) = (vec![start], 0);
+        seen[start] = true;
+        while let Some(i) = stack.pop() {
+            n += 1;
+            let (u, v) = (i % w, i / w);
+            let next = [
+                (u > 0).then(|| i - 1),
+                (u + 1 < w).then(|| i + 1),
+                (v > 0).then(|| i - w),
+                (v + 1 < h).then(|| i + w),
+            ];
+            for j in next.into_iter().flatten() {
+                if !seen[j] && r.depth.mm[j] == 0 {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        sizes.push(n);
+    }
+    sizes
+}
+
+#[test]
+fn random_dropouts_on_a_flat_plane_have_the_configured_fraction() {
+    let scene = Scene::new(vec![table()]);
+    let cam = top_down(quarter(), 0.0, 0.0, 1.0);
+    // Isolated pixels, f = 1 % of 160 × 120 = 19 200 independent pixels: binomial mean 192,
+    // σ = √(19 200 · 0.01 · 0.99) = 13.79, 4σ = 55.
+    let isolated = DepthNoise {
+        dropout_random: 0.01,
+        dropout_blob: 1,
+        ..DepthNoise::none()
+    };
+    let r = render(&scene, &cam, &isolated, 21).unwrap();
+    let n = holes(&r).len();
+    assert!((137..=247).contains(&n), "{n}");
+    // Mostly single pixels: a hole has a missing 4-neighbour with probability ≈ 4 f = 0.04.
+    let sizes = hole_sizes(&r);
+    assert!(
+        sizes.len() as f64 > 0.9 * n as f64,
+        "{} groups",
+        sizes.len()
+    );
+    // Labels and colour do not see the drop-outs.
+    assert_eq!(
+        r.labels,
+        render(&scene, &cam, &DepthNoise::none(), 21)
+            .unwrap()
+            .labels
+    );
+
+    // Blobs of 1 × 1 to 3 × 3 at f = 5 % on a 320 × 240 crop, counted away from the top and left
+    // borders (u, v ≥ 2, n = 318 · 238 = 75 684 pixels): mean 0.05 n = 3 784. Events are
+    // Poisson-like with q = 0.0107 per pixel (N ≈ 810) and each removes s² pixels with
+    // E[s⁴] = (1 + 16 + 81)/3 = 32.7, so σ ≤ √(810 · 32.7) = 163 and 4σ = 650.
+    let blobs = DepthNoise {
+        dropout_random: 0.05,
+        dropout_blob: 3,
+        ..DepthNoise::none()
+    };
+    let r = render(&scene, &top_down(crop(320, 240), 0.0, 0.0, 1.0), &blobs, 22).unwrap();
+    let n = holes(&r).iter().filter(|&&(u, v)| u >= 2 && v >= 2).count();
+    assert!((3_134..=4_434).contains(&n), "{n}");
+    // Blobs: the mean group holds well over one pixel (E[s²] = 14/3 = 4.7 per event before
+    // overlaps merge groups).
+    let sizes = hole_sizes(&r);
+    let mean = sizes.iter().sum::<usize>() as f64 / sizes.len() as f64;
+    assert!(mean > 3.5, "{mean}");
+    assert_eq!(sizes.iter().max().map(|&m| m >= 9), Some(true));
+
+    // The realistic preset on a flat plane: only its drop-outs remove readings (no edge, so no
+    // shadow, edge dropout or flying pixel), and every other pixel reads exactly what the D435i
+    // preset reads: the faults draw from their own stream. f = 1 %, B = 3 over the 19 200
+    // pixels: mean 192, σ ≤ √(19 200 · 0.00214 · 32.7) = 36.6, 4σ = 146.
+    let real = render(&scene, &cam, &DepthNoise::realsense(), 23).unwrap();
+    let d435i = render(&scene, &cam, &DepthNoise::d435i(), 23).unwrap();
+    let n = holes(&real).len();
+    assert!((46..=338).contains(&n), "{n}");
+    assert!(d435i.depth.mm.iter().all(|&d| d > 0));
+    for (a, b) in real.depth.mm.iter().zip(&d435i.depth.mm) {
+        assert!(*a == 0 || a == b);
+    }
+}
+
+#[test]
+fn stereo_shadow_band_beside_a_box_has_its_geometric_width() {
+    // A 0.1 × 0.1 × 0.2 m box on the table, camera 1 m above the table looking down at the box's
+    // centre: top face at z_f = 0.8 m, table at z_b = 1.0 m, f = 615 px. Its top face spans
+    // 615 · 0.05 / 0.8 = 38.4375 px either side of the centre 64: [25.5625, 102.4375] on both
+    // axes. Seen from a second imager b = 0.05 m along optical +x, the top square's shadow on the
+    // table shifts by b · h / (D − h) = 0.0125 m, i.e. f · b · (1/z_f − 1/z_b) = 30.75 · 0.25 =
+    // 7.6875 px towards −u: the band is u ∈ [17.875, 25.5625], v ∈ [25.5625, 102.4375], so pixel
+    // centres u + ½ give columns 18..=25 (8 px) on rows 26..=101, and nothing on the +u side.
+    let scene = Scene::new(vec![
+        table(),
+        SceneObject::new(
+            "box",
+            Shape::cuboid([0.1, 0.1, 0.2]),
+            Pose::translation(0.0, 0.0, H + 0.1),
+            GREY,
+        ),
+    ]);
+    let cam = top_down(crop(128, 128), 0.0, 0.0, 1.0);
+    let band = |b: f64| DepthNoise {
+        shadow_baseline: b,
+        ..DepthNoise::none()
+    };
+    let rect = |us: std::ops::RangeInclusive<u32>| -> Vec<(u32, u32)> {
+        (26..=101)
+            .flat_map(|v| us.clone().map(move |u| (u, v)))
+            .collect::<Vec<_>>()
+    };
+    let sorted = |mut p: Vec<(u32, u32)>| {
+        p.sort_by_key(|&(u, v)| (v, u));
+        p
+    };
+    let r = render(&scene, &cam, &band(0.05), 0).unwrap();
+    assert_eq!(sorted(holes(&r)), sorted(rect(18..=25)));
+    // The band is table seen by the colour camera.
+    assert!(holes(&r)
+        .iter()
+        .all(|&(u, v)| r.labels[v as usize * 128 + u as usize] == 1));
+    // The second imager on the other side: the band moves to [102.4375, 110.125], columns
+    // 102..=109.
+    let r = render(&scene, &cam, &band(-0.05), 0).unwrap();
+    assert_eq!(sorted(holes(&r)), sorted(rect(102..=109)));
+    // Twice the baseline, twice the width: 15.375 px, [10.1875, 25.5625], columns 10..=25.
+    let r = render(&scene, &cam, &band(0.1), 0).unwrap();
+    assert_eq!(sorted(holes(&r)), sorted(rect(10..=25)));
+    // Readings outside the band are untouched.
+    let exact = render(&scene, &cam, &DepthNoise::none(), 0).unwrap();
+    for (a, b) in r.depth.mm.iter().zip(&exact.depth.mm) {
+        assert!(*a == 0 || a == b);
+    }
+}
+
+#[test]
+fn flying_pixels_lie_between_the_two_depths_of_an_edge() {
+    let scene = tabletop();
+    let cam = Camera {
+        intrinsics: quarter(),
+        pose: look_at([-0.5, 0.0, H + 0.6], [0.0, 0.0, H], [0.0, 0.0, 1.0]).unwrap(),
+    };
+    let exact = render(&scene, &cam, &DepthNoise::none(), 0).unwrap();
+    let (w, h) = (160usize, 120usize);
+    // The 3 × 3 window's nearest and farthest exact readings (mm; 0 = nothing hit, skipped).
+    let window = |i: usize| {
+        let (u, v) = ((i % w) as i64, (i / w) as i64);
+        let mut lo_hi = (u16::MAX, 0u16);
+        for dv in -1..=1 {
+            for du in -1..=1 {
+                let (uu, vv) = (u + du, v + dv);
+                if uu >= 0 && vv >= 0 && (uu as usize) < w && (vv as usize) < h {
+                    let d = exact.depth.mm[vv as usize * w + uu as usize];
+                    if d > 0 {
+                        lo_hi = (lo_hi.0.min(d), lo_hi.1.max(d));
+                    }
+                }
+            }
+        }
+        lo_hi
+    };
+    let flying = |p: f64| DepthNoise {
+        flying_pixel: p,
+        ..DepthNoise::none()
+    };
+    let all = render(&scene, &cam, &flying(1.0), 4).unwrap();
+    let mut changed = 0;
+    for i in 0..w * h {
+        let (a, e) = (all.depth.mm[i], exact.depth.mm[i]);
+        if a == e {
+            continue;
+        }
+        changed += 1;
+        // Only beside a discontinuity (a jump over edge_jump = 20 mm, less 1 mm of rounding), and
+        // between its depths (± 1 mm of rounding).
+        let (lo, hi) = window(i);
+        assert!(e > 0 && hi - lo >= 19, "pixel {i}: {e} in [{lo}, {hi}]");
+        assert!(
+            a + 1 >= lo && a <= hi + 1,
+            "pixel {i}: {a} outside [{lo}, {hi}]"
+        );
+    }
+    // Pixels certainly beside an edge (a jump of at least 22 mm in their window): with p = 1
+    // nearly all move (a weight w leaves the reading unchanged only when w · Δ < 0.5 mm, i.e.
+    // with probability < 0.5/22 = 2.3 %).
+    let edge: Vec<usize> = (0..w * h)
+        .filter(|&i| {
+            exact.depth.mm[i] > 0 && {
+                let (lo, hi) = window(i);
+                let e = exact.depth.mm[i];
+                e - lo >= 22 || hi - e >= 22
+            }
+        })
+        .collect();
+    assert!(edge.len() > 300, "{}", edge.len());
+    let moved = |r: &Rendered| {
+        edge.iter()
+            .filter(|&&i| r.depth.mm[i] != exact.depth.mm[i])
+            .count()
+    };
+    assert!(
+        moved(&all) as f64 > 0.95 * edge.len() as f64,
+        "{}",
+        moved(&all)
+    );
+    assert!(changed <= edge.len() + edge.len() / 4, "{changed}");
+    // p = 0.3: a binomial share of them, 0.3 · (0.977..1) within 4 σ = 4 √(0.3 · 0.7 / n).
+    let some = render(&scene, &cam, &flying(0.3), 4).unwrap();
+    let share = moved(&some) as f64 / edge.len() as f64;
+    let four_sigma = 4.0 * (0.21 / edge.len() as f64).sqrt();
+    assert!(
+        share > 0.3 * 0.977 - four_sigma && share < 0.3 + four_sigma,
+        "{share}"
+    );
+    // Off: exactly the exact render.
+    assert_eq!(render(&scene, &cam, &flying(0.0), 4).unwrap(), exact);
+}
+
+#[test]
+fn the_seed_alone_decides_the_sensor_faults() {
+    let scene = tabletop();
+    let cam = Camera {
+        intrinsics: quarter(),
+        pose: look_at([-0.5, 0.0, H + 0.6], [0.0, 0.0, H], [0.0, 0.0, 1.0]).unwrap(),
+    };
+    let noise = DepthNoise::realsense();
+    let a = render(&scene, &cam, &noise, 5).unwrap();
+    assert_eq!(a, render(&scene, &cam, &noise, 5).unwrap());
+    let c = render(&scene, &cam, &noise, 6).unwrap();
+    assert_eq!((&a.rgb, &a.labels), (&c.rgb, &c.labels));
+    assert_ne!(holes(&a), holes(&c));
+    // Every fault shows: the preset has more holes than the D435i one on the same seed, and
+    // a reading it keeps differs from the D435i's only at a flying pixel beside an edge.
+    let d = render(&scene, &cam, &DepthNoise::d435i(), 5).unwrap();
+    assert!(
+        holes(&a).len() > holes(&d).len() + 100,
+        "{} vs {}",
+        holes(&a).len(),
+        holes(&d).len()
+    );
+    let differ = (0..a.depth.mm.len())
+        .filter(|&i| a.depth.mm[i] > 0 && d.depth.mm[i] > 0 && a.depth.mm[i] != d.depth.mm[i])
+        .count();
+    assert!(differ > 20 && differ < 2_000, "{differ}");
 }
