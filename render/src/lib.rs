@@ -21,11 +21,20 @@
 //!   nothing is hit.
 //! - **Colour**: object colour × (k_a + k_d max(0, n · l)) for a fixed directional light
 //!   ([`Lighting`]; optional cast shadows); the background colour where nothing is hit.
-//! - **Depth noise** ([`DepthNoise`]): Gaussian error with σ(z) = σ₁ z² (RealSense-like; σ₁ = 1 mm
-//!   for [`DepthNoise::d435i`]), dropout beside depth discontinuities (stereo shadows), no reading
-//!   beyond `max_range`, quantisation to mm. Pixel i reads its own fixed words of the ChaCha8
-//!   stream of `seed`, so a render is a pure function of (scene, camera, noise, seed), whatever
-//!   order or threads render the pixels.
+//! - **Depth noise and sensor faults** ([`DepthNoise`], the [`noise`] module): no reading beyond
+//!   `max_range`; random drop-outs (a fraction `dropout_random` of 0–5 % of the pixels, as single
+//!   pixels and square blobs of up to `dropout_blob` px); the stereo shadow, found geometrically
+//!   by a second ray from each surface point to a second imager `shadow_baseline` along the
+//!   optical x axis (the band beside an object on the side away from it, f · b · (1/z_f − 1/z_b)
+//!   px wide); holes on the far side of depth discontinuities (`dropout_edge`); flying pixels at
+//!   edges, reading a random mix of the foreground and background depths (`flying_pixel`);
+//!   Gaussian error with σ(z) = σ₁ z² (σ₁ = 1 mm); quantisation to mm. Presets:
+//!   [`DepthNoise::none`] (exact depth), [`DepthNoise::d435i`] (axial noise and edge holes only,
+//!   the model before the faults existed, render for render) and [`DepthNoise::realsense`] (the
+//!   default: d435i with 1 % drop-outs, a 50 mm shadow baseline and flying pixels). Pixel i reads
+//!   its own fixed words of two ChaCha8 streams of `seed` (stream 0: edge dropout and Gaussian
+//!   error; stream 1: drop-outs and flying pixels), so a render is a pure function of (scene,
+//!   camera, noise, seed), whatever order or threads render the pixels.
 //! - **Labels**: per pixel 0 (background) or i + 1 for `scene.objects[i]`.
 //!
 //! Conventions: depth is aligned to the colour camera; pixel (u, v) covers [u, u + 1) × [v, v + 1)

@@ -202,8 +202,12 @@ pub struct ScanSpec {
     /// Floor colour (RGB). Default [90, 90, 95].
     #[serde(default = "default_floor_colour")]
     pub floor_colour: [u8; 3],
-    /// Depth noise of every view (the renderer's `DepthNoise` keys). Default
-    /// `DepthNoise::d435i()` (σ = 1 mm at 1 m, growing with z²).
+    /// Depth noise and sensor faults of every view (the renderer's `DepthNoise` keys; a key left
+    /// out takes its `DepthNoise::realsense()` value). Default `DepthNoise::realsense()`: σ = 1 mm
+    /// at 1 m growing with z², holes beside depth edges, 1 % random drop-outs, the stereo shadow
+    /// of a 50 mm baseline, flying pixels at edges; `DepthNoise::d435i()` (spell
+    /// `dropout_random = 0`, `shadow_baseline = 0`, `flying_pixel = 0`) is the model without
+    /// the faults.
     #[serde(default)]
     pub noise: DepthNoise,
     /// Glare, shadow and spurious-blob artefacts. Default [`ArtefactSpec::default`].

@@ -229,6 +229,14 @@ fn invalid_worlds_name_the_key() {
             "scan.noise.sigma_at_1m",
         ),
         (
+            replace_once(w, "dropout_random = 0.01", "dropout_random = 0.2"),
+            "scan.noise.dropout_random",
+        ),
+        (
+            replace_once(w, "shadow_baseline = 0.05", "shadow_baseline = nan"),
+            "scan.noise.shadow_baseline",
+        ),
+        (
             replace_once(w, "blob_lift = [0.02, 0.06]", "blob_lift = [0.06, 0.02]"),
             "scan.artefacts.blob_lift",
         ),
@@ -282,4 +290,48 @@ fn tasks_that_do_not_fit_the_world_name_the_key() {
     let e = t.check_world(world()).unwrap_err();
     assert_eq!(e.key(), Some("start.object"), "{e}");
     assert!(e.to_string().contains("drill"), "{e}");
+}
+
+#[test]
+fn the_scan_noise_is_the_realistic_sensor_and_older_tables_still_load() {
+    use guider_render::DepthNoise;
+    let w = defaults::WAREHOUSE_TOML;
+    assert_eq!(world().spec().scan.noise, DepthNoise::realsense());
+    let noise_of = |text: &str| World::from_toml_str(text).unwrap().spec().scan.noise.clone();
+    // A table that spells only the five keys of the D435i model (the world files written before
+    // the sensor faults existed) loads, and the faults take their realistic defaults.
+    let mut old = w.to_string();
+    for key in [
+        "dropout_random",
+        "dropout_blob",
+        "shadow_baseline",
+        "flying_pixel",
+    ] {
+        let line = old.lines().find(|l| l.starts_with(key)).unwrap().to_string();
+        old = replace_once(&old, &format!("{line}\n"), "");
+    }
+    assert!(!old.contains("flying_pixel") && old.contains("sigma_at_1m"));
+    assert_eq!(noise_of(&old), DepthNoise::realsense());
+    // No table at all: the same.
+    let start = w.find("[scan.noise]").unwrap();
+    let end = start + w[start..].find("\n\n").unwrap();
+    assert_eq!(noise_of(&format!("{}{}", &w[..start], &w[end..])), DepthNoise::realsense());
+    // Switching the faults off gives the D435i model.
+    let off = replace_once(
+        &replace_once(
+            &replace_once(w, "dropout_random = 0.01", "dropout_random = 0.0"),
+            "shadow_baseline = 0.05",
+            "shadow_baseline = 0.0",
+        ),
+        "flying_pixel = 0.2",
+        "flying_pixel = 0.0",
+    );
+    let off = replace_once(&off, "dropout_blob = 3", "dropout_blob = 1");
+    assert_eq!(noise_of(&off), DepthNoise::d435i());
+    // A misspelt key is refused, named.
+    let e = world_err(&replace_once(w, "flying_pixel = 0.2", "flying_pixels = 0.2"));
+    assert!(
+        matches!(e, SimError::Parse { .. }) && e.to_string().contains("flying_pixels"),
+        "{e}"
+    );
 }
