@@ -41,7 +41,10 @@
 //! ([`PIXEL_CENTRE`] = 0.5), while guider_core's `Intrinsics::reproject` treats integer (u, v) as
 //! pixel centres (OpenCV / ROS), a half-pixel offset of 0.5 z / f (0.8 mm at 1 m) between the two.
 //! Speed: single-threaded, about 80 ms for a 640 × 480 frame of ten primitives in a release build
-//! on this 2-core machine (95 ms with cast shadows).
+//! on this 2-core machine (95 ms with cast shadows). The stereo shadow casts one more ray per
+//! pixel with a hit: measured under a load average of 9 (so slower than the figures above), a
+//! 640 × 480 tabletop frame took 137-159 ms with [`DepthNoise::d435i`] and 276-355 ms with [`DepthNoise::realsense`]
+//! (210-266 ms with the shadow alone).
 //!
 //! # Example
 //! ```

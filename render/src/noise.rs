@@ -260,7 +260,7 @@ impl DepthNoise {
     /// (see the module doc; 0 when the drop-outs are off).
     pub fn dropout_event_probability(&self) -> f64 {
         let (f, b) = (self.dropout_random, self.dropout_blob.max(1) as f64);
-        if !(f > 0.0) {
+        if f.is_nan() || f <= 0.0 {
             return 0.0;
         }
         // The kept probability falls monotonically from 1 (q = 0) to 0 (q = 1: the event at the

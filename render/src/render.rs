@@ -260,7 +260,7 @@ fn in_shadow(
 /// top-left corner it is (clipped to the image), s = 1 + ⌊side · B⌋. Empty when off.
 fn random_dropouts(noise: &DepthNoise, faults: &[FaultDraws], w: usize, h: usize) -> Vec<bool> {
     let q = noise.dropout_event_probability();
-    if !(q > 0.0) || faults.is_empty() {
+    if q <= 0.0 || faults.is_empty() {
         return Vec::new();
     }
     let b = noise.dropout_blob.max(1) as usize;

@@ -297,7 +297,14 @@ fn the_scan_noise_is_the_realistic_sensor_and_older_tables_still_load() {
     use guider_render::DepthNoise;
     let w = defaults::WAREHOUSE_TOML;
     assert_eq!(world().spec().scan.noise, DepthNoise::realsense());
-    let noise_of = |text: &str| World::from_toml_str(text).unwrap().spec().scan.noise.clone();
+    let noise_of = |text: &str| {
+        World::from_toml_str(text)
+            .unwrap()
+            .spec()
+            .scan
+            .noise
+            .clone()
+    };
     // A table that spells only the five keys of the D435i model (the world files written before
     // the sensor faults existed) loads, and the faults take their realistic defaults.
     let mut old = w.to_string();
@@ -307,7 +314,11 @@ fn the_scan_noise_is_the_realistic_sensor_and_older_tables_still_load() {
         "shadow_baseline",
         "flying_pixel",
     ] {
-        let line = old.lines().find(|l| l.starts_with(key)).unwrap().to_string();
+        let line = old
+            .lines()
+            .find(|l| l.starts_with(key))
+            .unwrap()
+            .to_string();
         old = replace_once(&old, &format!("{line}\n"), "");
     }
     assert!(!old.contains("flying_pixel") && old.contains("sigma_at_1m"));
@@ -315,7 +326,10 @@ fn the_scan_noise_is_the_realistic_sensor_and_older_tables_still_load() {
     // No table at all: the same.
     let start = w.find("[scan.noise]").unwrap();
     let end = start + w[start..].find("\n\n").unwrap();
-    assert_eq!(noise_of(&format!("{}{}", &w[..start], &w[end..])), DepthNoise::realsense());
+    assert_eq!(
+        noise_of(&format!("{}{}", &w[..start], &w[end..])),
+        DepthNoise::realsense()
+    );
     // Switching the faults off gives the D435i model.
     let off = replace_once(
         &replace_once(
@@ -329,7 +343,11 @@ fn the_scan_noise_is_the_realistic_sensor_and_older_tables_still_load() {
     let off = replace_once(&off, "dropout_blob = 3", "dropout_blob = 1");
     assert_eq!(noise_of(&off), DepthNoise::d435i());
     // A misspelt key is refused, named.
-    let e = world_err(&replace_once(w, "flying_pixel = 0.2", "flying_pixels = 0.2"));
+    let e = world_err(&replace_once(
+        w,
+        "flying_pixel = 0.2",
+        "flying_pixels = 0.2",
+    ));
     assert!(
         matches!(e, SimError::Parse { .. }) && e.to_string().contains("flying_pixels"),
         "{e}"
