@@ -1,7 +1,8 @@
 //! Sensing at arrival (paper §"Scene Acquisition"): the autonomous six-view scan of the
 //! workspace over ≈ 35 s and the first RGB frame with its raw depth, rendered by the ray-casting
-//! renderer (`guider_render`) with D435i-like intrinsics and depth noise, plus glare, shadow and
-//! spurious-depth artefacts ([`crate::artefacts`]).
+//! renderer (`guider_render`) with D435i-like intrinsics and the world's `[scan.noise]` (by default
+//! `DepthNoise::realsense()`: axial noise, random drop-outs, the stereo shadow, holes and flying
+//! pixels at depth edges), plus glare, shadow and spurious-depth artefacts ([`crate::artefacts`]).
 //!
 //! Camera model: the base stands still at its rest pose; the wrist camera is carried by the arm to
 //! each viewpoint of the world's `[scan] views` (eye and target in base_link, image up towards
