@@ -214,10 +214,11 @@ impl DepthNoise {
     /// pixels beside depth edges.
     ///
     /// Sources and assumptions:
-    /// - random drop-outs: Intel's D400-series datasheet specifies a fill rate of ≥ 99 % (valid
-    ///   depth pixels on a flat, textured target within range), so 1 % is the worst case Intel
-    ///   allows; real frames show them as single pixels and small clumps, here squares of up to
-    ///   3 px (an assumption: RealSense gives no blob size);
+    /// - random drop-outs: 1 % is the rate issue 13 names for real frames and the complement of
+    ///   the fill rate of ≥ 99 % (valid depth pixels on a flat target within range) that Intel's
+    ///   D400-series datasheet lists among its depth-quality metrics; real frames show them as
+    ///   single pixels and small clumps, here squares of up to 3 px (an assumption: Intel gives no
+    ///   blob size);
     /// - stereo shadow: the D435i's depth is referred to its left imager and the right imager sits
     ///   50 mm to its right (Intel's D400-series datasheet, whose "invalid depth band" at the
     ///   image's left edge is the same occlusion seen at the border of the field of view). The
