@@ -21,18 +21,30 @@
 //!   nothing is hit.
 //! - **Colour**: object colour × (k_a + k_d max(0, n · l)) for a fixed directional light
 //!   ([`Lighting`]; optional cast shadows); the background colour where nothing is hit.
-//! - **Depth noise** ([`DepthNoise`]): Gaussian error with σ(z) = σ₁ z² (RealSense-like; σ₁ = 1 mm
-//!   for [`DepthNoise::d435i`]), dropout beside depth discontinuities (stereo shadows), no reading
-//!   beyond `max_range`, quantisation to mm. Pixel i reads its own fixed words of the ChaCha8
-//!   stream of `seed`, so a render is a pure function of (scene, camera, noise, seed), whatever
-//!   order or threads render the pixels.
+//! - **Depth noise and sensor faults** ([`DepthNoise`], the [`noise`] module): no reading beyond
+//!   `max_range`; random drop-outs (a fraction `dropout_random` of 0–5 % of the pixels, as single
+//!   pixels and square blobs of up to `dropout_blob` px); the stereo shadow, found geometrically
+//!   by a second ray from each surface point to a second imager `shadow_baseline` along the
+//!   optical x axis (the band beside an object on the side away from it, f · b · (1/z_f − 1/z_b)
+//!   px wide); holes on the far side of depth discontinuities (`dropout_edge`); flying pixels at
+//!   edges, reading a random mix of the foreground and background depths (`flying_pixel`);
+//!   Gaussian error with σ(z) = σ₁ z² (σ₁ = 1 mm); quantisation to mm. Presets:
+//!   [`DepthNoise::none`] (exact depth), [`DepthNoise::d435i`] (axial noise and edge holes only,
+//!   the model before the faults existed, render for render) and [`DepthNoise::realsense`] (the
+//!   default: d435i with 1 % drop-outs, a 50 mm shadow baseline and flying pixels). Pixel i reads
+//!   its own fixed words of two ChaCha8 streams of `seed` (stream 0: edge dropout and Gaussian
+//!   error; stream 1: drop-outs and flying pixels), so a render is a pure function of (scene,
+//!   camera, noise, seed), whatever order or threads render the pixels.
 //! - **Labels**: per pixel 0 (background) or i + 1 for `scene.objects[i]`.
 //!
 //! Conventions: depth is aligned to the colour camera; pixel (u, v) covers [u, u + 1) × [v, v + 1)
 //! ([`PIXEL_CENTRE`] = 0.5), while guider_core's `Intrinsics::reproject` treats integer (u, v) as
 //! pixel centres (OpenCV / ROS), a half-pixel offset of 0.5 z / f (0.8 mm at 1 m) between the two.
 //! Speed: single-threaded, about 80 ms for a 640 × 480 frame of ten primitives in a release build
-//! on this 2-core machine (95 ms with cast shadows).
+//! on this 2-core machine (95 ms with cast shadows). The stereo shadow casts one more ray per
+//! pixel with a hit: measured under a load average of 9 (so slower than the figures above), a
+//! 640 × 480 tabletop frame took 137-159 ms with [`DepthNoise::d435i`] and 276-355 ms with [`DepthNoise::realsense`]
+//! (210-266 ms with the shadow alone).
 //!
 //! # Example
 //! ```
