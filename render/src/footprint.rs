@@ -325,8 +325,7 @@ fn segments_meet(a: P2, b: P2, c: P2, d: P2) -> bool {
         point_segment_distance(c, a, b),
         point_segment_distance(d, a, b),
     ]
-    .iter()
-    .any(|&x| x == 0.0)
+    .contains(&0.0)
 }
 
 /// Distance between two convex polygons: 0 when one holds a vertex of the other or edges cross,

@@ -60,6 +60,7 @@ mod error;
 pub mod footprint;
 pub mod noise;
 mod pose_serde;
+pub mod random_scene;
 mod raycast;
 mod render;
 mod scene;
