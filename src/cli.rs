@@ -96,6 +96,25 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
+    /// Perception benchmark: render random tabletop scenes (or read a folder of them), run `perceive` on each, score it against the truth.
+    #[command(name = "perception-bench")]
+    PerceptionBench {
+        /// Number of scenes to render into OUT/scenes (with --seed).
+        #[arg(long, required_unless_present = "from", conflicts_with = "from")]
+        scenes: Option<u32>,
+        /// Benchmark seed (scene i uses a seed derived from it and i).
+        #[arg(long, default_value_t = 0, conflicts_with = "from")]
+        seed: u64,
+        /// Score the scenes of this folder (DIR/scenes/<id>/...) instead of rendering.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Pipeline config (default: the built-in configs/guider.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder: scenes/, scenes.csv, objects.csv, timings.csv, summary.md, summary.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Simulate the synthetic benchmark: every participant doing every task, one rosbag2 MCAP file each.
     Simulate {
         /// Output folder: P<k>_T<n>.mcap for every pair, and the world's map (map.yaml, map.png).
@@ -264,6 +283,24 @@ fn run(cli: Cli) -> ExitCode {
             tasks: tasks.clone(),
             seed: *seed,
             world: world.as_deref(),
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        }),
+        Command::PerceptionBench {
+            scenes,
+            seed,
+            from,
+            config,
+            out,
+        } => crate::perception_bench::perception_bench(&crate::perception_bench::BenchArgs {
+            source: match (from, scenes) {
+                (Some(dir), _) => crate::perception_bench::Source::From(dir),
+                (None, n) => crate::perception_bench::Source::Generate {
+                    scenes: n.unwrap_or(0),
+                    seed: *seed,
+                },
+            },
+            config: config.as_deref(),
+            out,
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }),
         Command::Inspect { file } => crate::simulate::inspect(file),

@@ -14,6 +14,7 @@ pub mod io_vision;
 pub mod metrics;
 pub mod npy;
 pub mod perceive;
+pub mod perception_bench;
 pub mod plot;
 pub mod ply;
 pub mod record;
