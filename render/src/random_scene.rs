@@ -44,9 +44,10 @@ use crate::catalogue::{uniform, CatalogueObject, ObjectClass, PhysicalTruth, CLA
 use crate::footprint::{Footprint, P2};
 use crate::{d435i_640x480, look_at, Camera, DepthNoise, RenderError, Scene, SceneObject};
 
-/// The depth noise of the benchmark's scenes (one place to switch to a fuller sensor model).
+/// The depth noise of the benchmark's scenes: the RealSense faults of [`DepthNoise::realsense`]
+/// (random drop-outs, holes and flying pixels at depth edges, the stereo shadow, axial noise).
 pub fn bench_noise() -> DepthNoise {
-    DepthNoise::d435i()
+    DepthNoise::realsense()
 }
 
 /// Scene generator parameters (a config table; every length in m, angle in degrees).
