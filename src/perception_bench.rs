@@ -24,7 +24,8 @@
 //!                                "table_height", "near_pairs": [[label, label]],
 //!                                "objects": [{"label", "name", "class", "dims", "position", "yaw",
 //!                                "height", "colour", "truth": {"footprint_short_side",
-//!                                "inscribed_radius", "graspable_width"}, "visible_centroid",
+//!                                "inscribed_radius", "graspable_width"}, "surface_centroid",
+//!                                "visible_centroid",
 //!                                "visible_pixels", "median_true_depth"}]}
 //!                               (with --from only "objects[].label" is required)
 //!     out/                      what `guider perceive` wrote (objects.json, prompts.png,
@@ -41,8 +42,10 @@
 //!
 //! # Scores (see [`score`])
 //! Per true object: found (a one-to-one greedy match with mask IoU ≥ 0.5), split (≥ 2 detections
-//! each covering ≥ 20 % of it), mask IoU, centroid error (m, detection centroid vs. the mean of
-//! the visible surface points, [`guider_render::visible_centroids`]); per detection: spurious
+//! each covering ≥ 20 % of it), mask IoU, centroid error (m, detection centroid vs. the
+//! area-weighted mean of the visible surface, [`guider_render::surface_centroids`], the quantity
+//! the paper's voxel-sampled cluster centroid estimates; the per-pixel mean
+//! [`guider_render::visible_centroids`] is a second column); per detection: spurious
 //! (unmatched and < 20 % of every true object). Each feasibility check's verdict (`true`,
 //! `false` or `null` in `objects.json`) on every found object is compared with two truths:
 //! 1. **physical**: the catalogue's analytic value against the tool's threshold (`bbox`: short
@@ -73,7 +76,7 @@ use guider_cues::feasibility_stage::take_tool;
 use guider_cues::morph_feasibility::{MorphConfig, MorphFeasibility};
 use guider_cues::tool::{metric_scale, FeasibilityCheck, ObjectView, Tool};
 use guider_render::random_scene::{generate, scene_seed, GeneratedScene, SceneGenConfig};
-use guider_render::{render, visible_centroids, DepthNoise, PhysicalTruth};
+use guider_render::{render, surface_centroids, visible_centroids, DepthNoise, PhysicalTruth};
 use serde::{Deserialize, Serialize};
 
 use crate::commands::{input_err, load_plan, out_err, CliError};
@@ -183,7 +186,10 @@ pub struct TruthObject {
     /// Physical truth per check.
     #[serde(default)]
     pub truth: Option<PhysicalTruth>,
-    /// Mean of the visible surface points (world frame, m).
+    /// Area-weighted mean of the visible surface (world frame, m): the centroid truth.
+    #[serde(default)]
+    pub surface_centroid: Option<[f64; 3]>,
+    /// Per-pixel mean of the visible surface points (world frame, m).
     #[serde(default)]
     pub visible_centroid: Option<[f64; 3]>,
     /// Visible pixels.
@@ -252,8 +258,10 @@ pub struct ObjectScore {
     pub split: bool,
     /// IoU with its detection, or the best IoU with any detection when missed.
     pub iou: f64,
-    /// Centroid error (m) when found and the truth has a centroid.
+    /// Centroid error (m) against the surface centroid when found and the truth has one.
     pub centroid_error: Option<f64>,
+    /// Centroid error (m) against the per-pixel mean of the visible points.
+    pub centroid_error_pixel: Option<f64>,
     /// Per check of [`CHECKS`] the config runs.
     pub checks: Vec<CheckScore>,
 }
@@ -456,6 +464,7 @@ pub fn write_scene(dir: &Path, seed: u64, index: u64) -> Result<GeneratedScene, 
     let exact =
         render(&g.scene, &g.camera, &DepthNoise::none(), 0).map_err(|e| run(e.to_string()))?;
     let centroids = visible_centroids(&g.scene, &g.camera).map_err(|e| run(e.to_string()))?;
+    let surface = surface_centroids(&g.scene, &g.camera).map_err(|e| run(e.to_string()))?;
     std::fs::create_dir_all(dir).map_err(out_err(dir))?;
     let io = |f: &str| {
         let p = dir.join(f);
@@ -489,6 +498,7 @@ pub fn write_scene(dir: &Path, seed: u64, index: u64) -> Result<GeneratedScene, 
                 height: Some(o.height),
                 colour: Some(o.colour),
                 truth: Some(o.truth),
+                surface_centroid: surface[o.label as usize - 1],
                 visible_centroid: centroids[o.label as usize - 1],
                 visible_pixels: Some(mask.count()),
                 median_true_depth: metric_scale(&mask, &exact.depth, &k).map(|g| g * k.fx),
@@ -745,11 +755,12 @@ fn score_scene(
                 Some(d) => ov.iou(t, d),
                 None => (0..dets.len()).map(|d| ov.iou(t, d)).fold(0.0, f64::max),
             };
-            let centroid_error = det.and_then(|d| {
-                let c = o.visible_centroid?;
-                let p = dets[d].centroid;
+            let error_to = |c: Option<[f64; 3]>| {
+                let (c, p) = (c?, dets[det?].centroid);
                 Some(((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt())
-            });
+            };
+            let centroid_error = error_to(o.surface_centroid.or(o.visible_centroid));
+            let centroid_error_pixel = error_to(o.visible_centroid);
             let mask = label_mask(&input.labels, o.label, k.width, k.height);
             let gamma = match o.median_true_depth {
                 Some(z) => z / k.fx,
@@ -794,6 +805,7 @@ fn score_scene(
                 split: m.split[t],
                 iou,
                 centroid_error,
+                centroid_error_pixel,
                 checks,
             }
         })
@@ -865,8 +877,10 @@ pub struct Totals {
     pub failures: usize,
     /// Median IoU of found objects.
     pub median_iou: Option<f64>,
-    /// Median centroid error of found objects (m).
+    /// Median centroid error of found objects (m), against the surface centroid.
     pub median_centroid: Option<f64>,
+    /// Median centroid error of found objects (m), against the per-pixel mean.
+    pub median_centroid_pixel: Option<f64>,
     /// Per check: (physical, exact).
     pub checks: Vec<(CheckTally, CheckTally)>,
 }
@@ -890,7 +904,7 @@ pub fn totals(scenes: &[SceneScore], checks: &[&str]) -> Totals {
         checks: vec![Default::default(); checks.len()],
         ..Default::default()
     };
-    let (mut ious, mut errs) = (Vec::new(), Vec::new());
+    let (mut ious, mut errs, mut errs_px) = (Vec::new(), Vec::new(), Vec::new());
     for s in scenes {
         t.failures += s.error.is_some() as usize;
         t.spurious += s.spurious.len();
@@ -901,6 +915,7 @@ pub fn totals(scenes: &[SceneScore], checks: &[&str]) -> Totals {
                 t.found += 1;
                 ious.push(o.iou);
                 errs.extend(o.centroid_error);
+                errs_px.extend(o.centroid_error_pixel);
             }
             for (c, cs) in o.checks.iter().enumerate() {
                 t.checks[c].0.add(cs.vs_physical);
@@ -910,6 +925,7 @@ pub fn totals(scenes: &[SceneScore], checks: &[&str]) -> Totals {
     }
     t.median_iou = median(ious);
     t.median_centroid = median(errs);
+    t.median_centroid_pixel = median(errs_px);
     t
 }
 
@@ -1023,6 +1039,7 @@ fn write_reports(
         "split",
         "iou",
         "centroid_error_m",
+        "centroid_error_pixel_m",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -1055,6 +1072,7 @@ fn write_reports(
                 (o.split as u8).to_string(),
                 format!("{:.6}", o.iou),
                 opt_f(o.centroid_error),
+                opt_f(o.centroid_error_pixel),
             ];
             for c in &o.checks {
                 row.extend([
@@ -1078,6 +1096,7 @@ fn write_reports(
                 String::new(),
                 d.id.clone(),
                 d.pixels.to_string(),
+                String::new(),
                 String::new(),
                 String::new(),
                 String::new(),
@@ -1179,8 +1198,13 @@ fn write_reports(
     );
     let _ = writeln!(
         md,
-        "| median centroid error of found objects | {} |",
+        "| median centroid error of found objects (surface centroid) | {} |",
         fmt_mm(t.median_centroid)
+    );
+    let _ = writeln!(
+        md,
+        "| median centroid error of found objects (per-pixel mean) | {} |",
+        fmt_mm(t.median_centroid_pixel)
     );
     let _ = writeln!(
         md,

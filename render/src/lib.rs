@@ -83,7 +83,7 @@ mod tests;
 
 pub use camera::{d435i_640x480, look_at, Camera, MAX_IMAGE_SIDE, MAX_PIXELS, PIXEL_CENTRE};
 pub use catalogue::{CatalogueObject, ObjectClass, PhysicalTruth, CLASSES};
-pub use centroid::visible_centroids;
+pub use centroid::{surface_centroids, visible_centroids};
 pub use error::RenderError;
 pub use footprint::Footprint;
 pub use noise::{DepthNoise, PARAMS};

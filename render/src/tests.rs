@@ -132,6 +132,34 @@ fn centroid_of_a_cube_seen_from_above_is_its_top_face_centre() {
     );
 }
 
+/// The area-weighted surface centroid of a cube seen from 60° elevation on its −x side is the
+/// mean of its two visible faces (top and −x, equal areas s²):
+/// (x − s/4, y, H + 3s/4), whatever the slant; the per-pixel mean leans to the top face, which
+/// faces the camera more squarely (cos 30° vs cos 60° of image area per unit of surface).
+#[test]
+fn surface_centroid_weights_faces_by_area_not_by_image_area() {
+    let (x, y, s) = (0.1, -0.05, 0.05);
+    let scene = Scene::new(vec![table(), SceneObject::cube("cube", s, [x, y, H], GREY)]);
+    let e = 60f64.to_radians();
+    let target = [x, y, H + 0.75 * s];
+    let eye = [x - e.cos(), y, target[2] + e.sin()];
+    let cam = Camera {
+        intrinsics: d435i_640x480(),
+        pose: look_at(eye, target, [0.0, 0.0, 1.0]).unwrap(),
+    };
+    let area = surface_centroids(&scene, &cam).unwrap()[1].unwrap();
+    let want = [x - s / 4.0, y, H + 0.75 * s];
+    for a in 0..3 {
+        // 1 mm: the faces are about 30 px across, so their outlines are sampled to ±½ px.
+        assert!((area[a] - want[a]).abs() < 1e-3, "{area:?} vs {want:?}");
+    }
+    // Per pixel: top weighted cos 30°, side cos 60° → x = x − (s/2)·0.5/(0.5 + 0.866).
+    let px = visible_centroids(&scene, &cam).unwrap()[1].unwrap();
+    let wx = x - 0.5 * s * 0.5 / (0.5 + 0.75f64.sqrt());
+    assert!((px[0] - wx).abs() < 1e-3, "{px:?}: x {wx}");
+    assert!(px[2] > area[2] + 2e-3, "the pixel mean sits higher: {px:?} vs {area:?}");
+}
+
 fn tabletop() -> Scene {
     Scene::new(vec![
         SceneObject::table_top("table", [0.1, 0.0], [0.8, 1.0], H, GREY),
