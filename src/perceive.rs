@@ -186,6 +186,7 @@ pub fn perceive(
                 "centroid": o.centroid,
                 "p0": o.g,
                 "feasible": o.feasible,
+                "not_judged": o.not_judged,
             })
         })
         .collect();

@@ -210,7 +210,9 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
     for o in &run.detections.objects {
         let name = run.object_of(&o.mask);
         assert!(
-            verdict.insert(name, o.feasible["min_width"]).is_none(),
+            verdict
+                .insert(name, o.feasible["min_width"].unwrap())
+                .is_none(),
             "{name} found twice"
         );
         // The other checks' verdicts are still attached.
@@ -244,11 +246,12 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
     );
 
     // The widths behind the verdicts: the plugin's own function on each candidate object (the
-    // components of F, the stage's input) gives the stage's verdicts.
+    // kept instance masks, overlapping ones merged, drop-out holes filled) gives the stage's
+    // verdicts.
     let snap = &run.snapshot;
     let tool = Tool::load(&root().join("tests/external_plugin/configs/wide_jaw.toml")).unwrap();
     let cfg = MinWidthConfig { min_width: 0.08 };
-    let candidates = guider_cues::candidates::components(&run.instances.merged);
+    let candidates = guider_cues::candidates::candidates(&run.instances, &snap.depth);
     assert_eq!(candidates.len(), run.min_width.verdicts.len());
     let mut width = BTreeMap::new();
     for (c, v) in candidates.iter().zip(&run.min_width.verdicts) {

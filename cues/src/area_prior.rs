@@ -182,6 +182,7 @@ mod tests {
             centroid: c,
             g,
             feasible: Default::default(),
+            not_judged: Default::default(),
         }
     }
 

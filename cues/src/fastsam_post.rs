@@ -989,6 +989,9 @@ pub struct FastSamConfig {
     pub max_area_fraction: f64,
     /// τ_conf: smallest confidence kept; unit 1; default 0.4; range [0, 1].
     pub tau_conf: f64,
+    /// Where a cluster's prompt lies; default `"member"` (see
+    /// [`crate::prompted_segmentation::PromptAt`]).
+    pub prompt: crate::prompted_segmentation::PromptAt,
 }
 
 impl Default for FastSamConfig {
@@ -1002,6 +1005,7 @@ impl Default for FastSamConfig {
             retina_masks: true,
             max_area_fraction: 0.25,
             tau_conf: 0.4,
+            prompt: crate::prompted_segmentation::PromptAt::Member,
         }
     }
 }
@@ -1069,6 +1073,7 @@ pub const PARAMS: &[ParamSpec] = &[
     },
     crate::prompted_segmentation::MAX_AREA_FRACTION_PARAM,
     crate::prompted_segmentation::TAU_CONF_PARAM,
+    crate::prompted_segmentation::PROMPT_PARAM,
 ];
 
 #[cfg(test)]
@@ -1606,7 +1611,8 @@ mod tests {
                 "max_det",
                 "retina_masks",
                 "max_area_fraction",
-                "tau_conf"
+                "tau_conf",
+                "prompt"
             ]
         );
     }

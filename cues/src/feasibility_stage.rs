@@ -1,8 +1,8 @@
 //! The adapter that turns any [`FeasibilityCheck`] into a pipeline stage (paper §"Logical
 //! Constraints and Tool Affordances").
 //!
-//! The stage judges every candidate object (the 8-connected components of the merged instance
-//! mask F, see [`crate::candidates`]) with its check, the snapshot's depth and intrinsics, the
+//! The stage judges every candidate object (the kept instance masks, overlapping ones merged,
+//! their enclosed drop-out holes filled, see [`crate::candidates`]) with its check, the snapshot's depth and intrinsics, the
 //! metric scale γ = Z_obj / f_x and the tool file, and outputs one verdict per object plus the
 //! masks the pixel cascade multiplies by (M_bbox, M_morph, M_adv-obj and M_adv-rect). This is the
 //! contract a new gripper's or tool's check implements: write a [`FeasibilityCheck`], register it
@@ -66,6 +66,7 @@ impl<C: FeasibilityCheck> FeasibilityStage<C> {
             check: check.name().to_string(),
             verdicts: Vec::new(),
             masks: Vec::new(),
+            unjudged: Mask::empty(0, 0),
         };
         Self { check, tool, out }
     }
@@ -112,7 +113,8 @@ impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
         let name = self.check.name().to_string();
         if !self.tool.applies(&name) {
             let reason = not_applying_reason(&name, &self.tool);
-            let n = crate::candidates::components(&ins.merged).len();
+            let n = crate::candidates::instance_groups(ins).len();
+            let (w, h) = (ins.merged.width, ins.merged.height);
             self.out = Feasibility {
                 check: name,
                 verdicts: vec![
@@ -124,16 +126,23 @@ impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
                     n
                 ],
                 masks: Vec::new(),
+                unjudged: Mask::empty(w, h),
             };
             return Ok(());
         }
         let (w, h) = (ins.merged.width, ins.merged.height);
         let mut feasible_mask = Mask::empty(w, h);
         let mut rect_mask = Mask::empty(w, h);
+        let mut unjudged = Mask::empty(w, h);
         let mut verdicts = Vec::new();
-        for obj in crate::candidates::components(&ins.merged) {
+        for obj in crate::candidates::candidates(ins, &snap.depth) {
             let view = ObjectView::new(&obj, &snap.depth, &snap.intrinsics);
             let v = self.check.check(&view, &self.tool);
+            if v.error.is_some() {
+                for (m, &o) in unjudged.data.iter_mut().zip(&obj.data) {
+                    *m |= o;
+                }
+            }
             for (m, &f) in feasible_mask.data.iter_mut().zip(&v.mask.data) {
                 *m |= f;
             }
@@ -167,6 +176,7 @@ impl<C: FeasibilityCheck + 'static> Cue for FeasibilityStage<C> {
             check: name,
             verdicts,
             masks,
+            unjudged,
         };
         Ok(())
     }
@@ -259,6 +269,7 @@ mod tests {
             check: "bbox".into(),
             verdicts: Vec::new(),
             masks: vec![("bbox".into(), Mask::empty(2, 2))],
+            unjudged: Mask::empty(2, 2),
         };
         let skipped = Feasibility {
             masks: Vec::new(),

@@ -19,10 +19,14 @@
 //!    Otsu too, and would lose half its pixels; the ratio test keeps it whole. Halos in the
 //!    cascade differ from their blob by a factor λ_out/λ_in = 1/3 per feasibility mask, or 0.6/0.9
 //!    from the 2D fusion combined with one, far below 0.5. `otsu_max_ratio = 1` applies every
-//!    split (the literal reading);
+//!    split (the literal reading). With `otsu_scope = "halo"` (default) the pass removes only
+//!    pixels on no instance mask: a halo around an object, never another object sharing the
+//!    blob (an infeasible object beside a feasible one is λ_out/λ_in times dimmer per mask, and
+//!    Otsu would delete it whole); `"blob"` lets it remove any pixel (the literal reading);
 //! 3. connected components again on what is left; drop `< n_min` again; with
 //!    `regroup = "instance"` (default; docs/paper-notes.md P32) the pieces lying on one instance
-//!    mask are one object again;
+//!    mask are one object again, and a piece spanning several instances is split by them
+//!    ([`regroup_by_instance`]);
 //!    with a table plane wired, objects without 3D support above it are dropped (P31);
 //! 4. `g_raw = min P*` per component; sort by g_raw descending, ties by the component's first
 //!    pixel in raster order;
@@ -58,6 +62,11 @@ pub struct ObjectPoolingConfig {
     /// Otsu's lower class is removed only if its mean is at most this times the upper class's
     /// mean; unit 1; default 0.5; range (0, 1] (1 = always remove).
     pub otsu_max_ratio: f64,
+    /// Which pixels the Otsu pass may remove (docs/paper-notes.md): `"halo"` (default) only
+    /// those on no instance mask, so an object sharing a blob with a brighter one keeps its
+    /// pixels; `"blob"` any pixel of the blob (the literal reading). Without instance masks both
+    /// are the literal reading.
+    pub otsu_scope: OtsuScope,
     /// τ_rs: relevance threshold, components with `g > τ_rs` are rescaled; unit 1; default 0.05;
     /// range [0, inf).
     pub tau_rs: f64,
@@ -88,6 +97,16 @@ pub struct ObjectPoolingConfig {
     pub centroid: CentroidFrom,
 }
 
+/// Which pixels the Otsu pass may remove (see [`ObjectPoolingConfig::otsu_scope`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OtsuScope {
+    /// Only pixels on no instance mask: halos around objects, never another object.
+    Halo,
+    /// Any pixel of the blob.
+    Blob,
+}
+
 /// Where an object's 3D centroid comes from (see [`ObjectPoolingConfig::centroid`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -105,6 +124,7 @@ impl Default for ObjectPoolingConfig {
             n_min: 10,
             otsu: true,
             otsu_max_ratio: 0.5,
+            otsu_scope: OtsuScope::Halo,
             tau_rs: 0.05,
             g_min: 0.5,
             g_max: 0.7,
@@ -175,6 +195,14 @@ pub const PARAMS: &[ParamSpec] = &[
         default: "0.5",
         range: "(0, 1]",
         doc: "Otsu's lower class is removed only if its mean ≤ this × the upper class's mean",
+    },
+    ParamSpec {
+        key: "otsu_scope",
+        symbol: "-",
+        unit: "-",
+        default: "\"halo\"",
+        range: "\"halo\" | \"blob\"",
+        doc: "pixels Otsu may remove: those on no instance mask (halo) or any (blob, literal)",
     },
     ParamSpec {
         key: "tau_rs",
@@ -382,9 +410,10 @@ pub fn pool(p_star: &FloatMap, cfg: &ObjectPoolingConfig) -> Result<Pooling, Poo
 /// The label of a pixel on no instance, in [`pool_supported`]'s `instances`.
 pub const NO_INSTANCE: u32 = u32::MAX;
 
-/// [`pool`] with guider's two additions after step 3: with `cfg.regroup = instance` and
-/// per-pixel instance labels (`NO_INSTANCE` off every instance), the pieces lying on one instance
-/// become one object again (P32); a component that `support` does not hold (at
+/// [`pool`] with guider's additions: with per-pixel instance labels (`NO_INSTANCE` off every
+/// instance) and `cfg.otsu_scope = halo`, the Otsu pass keeps every instance pixel; with
+/// `cfg.regroup = instance` the pieces lying on one instance become one object again after step
+/// 3 (P32); a component that `support` does not hold (at
 /// `cfg.min_support`) is dropped before the scores are rescaled (P31). With both `None` this is
 /// plain [`pool`].
 pub fn pool_supported(
@@ -450,8 +479,11 @@ pub fn pool_supported(
                 }
             }
         }
+        let on_instance = |i: usize| {
+            cfg.otsu_scope == OtsuScope::Halo && instances.is_some_and(|l| l[i] != NO_INSTANCE)
+        };
         for &i in &comp {
-            keep[i] = p[i] > cut;
+            keep[i] = p[i] > cut || on_instance(i);
         }
     }
     // 3. Components again, size filter again; 4. scores.
@@ -464,38 +496,7 @@ pub fn pool_supported(
         .filter(|c| c.len() >= cfg.n_min)
         .collect();
     if let (Regroup::Instance, Some(labels)) = (cfg.regroup, instances) {
-        // Pieces of one instance (the Otsu pass can cut an object into its grasp-rectangle
-        // strips) are one object again: each piece joins the instance it overlaps most (ties to
-        // the lower label); a piece on no instance stays alone. Groups keep the order of their
-        // first piece, pixels are kept in raster order.
-        let mut groups: Vec<(u32, Vec<usize>)> = Vec::new();
-        for piece in pieces {
-            let mut counts: Vec<(u32, usize)> = Vec::new();
-            for &i in &piece {
-                let l = labels[i];
-                if l != NO_INSTANCE {
-                    match counts.iter_mut().find(|(cl, _)| *cl == l) {
-                        Some((_, c)) => *c += 1,
-                        None => counts.push((l, 1)),
-                    }
-                }
-            }
-            let best = counts
-                .iter()
-                .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
-                .map(|&(l, _)| l);
-            match best.and_then(|b| groups.iter_mut().find(|(gb, _)| *gb == b)) {
-                Some((_, px)) => px.extend(piece),
-                None => groups.push((best.unwrap_or(NO_INSTANCE), piece)),
-            }
-        }
-        pieces = groups
-            .into_iter()
-            .map(|(_, mut px)| {
-                px.sort_unstable();
-                px
-            })
-            .collect();
+        pieces = regroup_by_instance(pieces, labels, cfg.n_min);
     }
     let mut unsupported = 0usize;
     let mut raw: Vec<Raw> = pieces
@@ -566,6 +567,56 @@ pub fn pool_supported(
         g_map,
         unsupported,
     })
+}
+
+/// The objects the pieces left by the Otsu pass form with instance labels (P32): the pieces
+/// lying on one instance are one object (the Otsu pass can cut an object into its
+/// grasp-rectangle strips), and a piece spanning several instances is split by them, so two
+/// touching objects stay two. Within a piece, the pixels of an instance it holds at least
+/// `n_min` pixels of go to that instance; its other pixels (on no instance, or a sliver of one)
+/// go to the instance it overlaps most (ties to the lower label). A piece on no instance stays
+/// alone. Groups keep the order of their first pixel's piece; pixels ascend.
+pub fn regroup_by_instance(
+    pieces: Vec<Vec<usize>>,
+    labels: &[u32],
+    n_min: usize,
+) -> Vec<Vec<usize>> {
+    let mut groups: Vec<(u32, Vec<usize>)> = Vec::new();
+    for piece in pieces {
+        let mut counts: std::collections::BTreeMap<u32, usize> = Default::default();
+        for &i in &piece {
+            if labels[i] != NO_INSTANCE {
+                *counts.entry(labels[i]).or_default() += 1;
+            }
+        }
+        let best = counts
+            .iter()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+            .map(|(&l, _)| l);
+        let Some(best) = best else {
+            groups.push((NO_INSTANCE, piece));
+            continue;
+        };
+        for i in piece {
+            let l = labels[i];
+            let to = if l != NO_INSTANCE && counts[&l] >= n_min {
+                l
+            } else {
+                best
+            };
+            match groups.iter_mut().find(|(g, _)| *g == to) {
+                Some((_, px)) => px.push(i),
+                None => groups.push((to, vec![i])),
+            }
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(_, mut px)| {
+            px.sort_unstable();
+            px
+        })
+        .collect()
 }
 
 /// Per pixel of the snapshot: whether it has a depth reading and whether its 3D point (in the
@@ -643,9 +694,9 @@ impl<'a> ClusterPixels<'a> {
         Self { cloud, hits }
     }
 
-    /// The centroid of the cluster with the most points projecting inside `mask` (ties to the
-    /// lower cluster); `None` when no point does.
-    fn centroid_of(&self, mask: &guider_core::vision::Mask) -> Option<[f64; 3]> {
+    /// The cluster with the most points projecting inside `mask` (ties to the lower cluster) and
+    /// its number of such points; `None` when no point does.
+    fn cluster_of(&self, mask: &guider_core::vision::Mask) -> Option<(usize, usize)> {
         let mut votes = vec![0usize; self.cloud.centroids.len()];
         for &(px, l) in &self.hits {
             if mask.data.get(px as usize).copied().unwrap_or(false) {
@@ -658,8 +709,119 @@ impl<'a> ClusterPixels<'a> {
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
-        (n > 0).then(|| self.cloud.centroids[best])
+        (n > 0).then_some((best, n))
     }
+
+    /// The centroid of [`Self::cluster_of`]'s cluster.
+    #[cfg(test)]
+    fn centroid_of(&self, mask: &guider_core::vision::Mask) -> Option<[f64; 3]> {
+        self.cluster_of(mask).map(|(k, _)| self.cloud.centroids[k])
+    }
+}
+
+/// Which objects take their cluster's centroid, so that no two share one (guider's rule,
+/// docs/paper-notes.md): per object its voted cluster and vote count ([`ClusterPixels`]); a
+/// cluster goes to the object with the most votes for it (ties to the earlier object, the one
+/// with the higher g); the others get `None` (they fall back to their mask's centroid).
+pub fn exclusive_clusters(votes: &[Option<(usize, usize)>]) -> Vec<Option<usize>> {
+    votes
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let (k, n) = (*v)?;
+            let beaten = votes.iter().enumerate().any(|(j, w)| {
+                matches!(w, Some((kw, nw)) if *kw == k && (*nw > n || (*nw == n && j < i)))
+            });
+            (!beaten).then_some(k)
+        })
+        .collect()
+}
+
+/// The reason an object gets for every check when it lies on no candidate object.
+pub const NO_CANDIDATE_REASON: &str = "the object lies on no instance mask, so no check judged it";
+
+/// An object's verdicts from the checks that ran (`feas`, already filtered to those that
+/// applied): the verdict of candidate `best` (the candidate it overlaps most), `None` with the
+/// reason when the check could not judge that candidate or there is no candidate.
+pub fn verdicts_of(
+    feas: &[&guider_core::perception::Feasibility],
+    best: Option<usize>,
+) -> (
+    std::collections::BTreeMap<String, Option<bool>>,
+    std::collections::BTreeMap<String, String>,
+) {
+    let mut feasible = std::collections::BTreeMap::new();
+    let mut not_judged = std::collections::BTreeMap::new();
+    for f in feas {
+        let v = best.and_then(|j| f.verdicts.get(j));
+        let judged = v.and_then(|v| v.judged());
+        feasible.insert(f.check.clone(), judged);
+        if judged.is_none() {
+            let why = v
+                .and_then(|v| v.reason.clone())
+                .unwrap_or_else(|| NO_CANDIDATE_REASON.to_string());
+            not_judged.insert(f.check.clone(), why);
+        }
+    }
+    (feasible, not_judged)
+}
+
+/// Per pixel, the index of the candidate object it lies on (`NO_INSTANCE` off every one; a
+/// pixel on several filled candidates takes the last).
+fn candidate_labels(candidates: &[Mask], n: usize) -> Vec<u32> {
+    let mut labels = vec![NO_INSTANCE; n];
+    for (j, c) in candidates.iter().enumerate() {
+        for (l, &m) in labels.iter_mut().zip(&c.data) {
+            if m {
+                *l = j as u32;
+            }
+        }
+    }
+    labels
+}
+
+/// One pooled object's mean base-frame point over its pixels with depth (`None` without any)
+/// and its pixel overlap with each candidate (by `labels`).
+fn measure(
+    o: &PooledObject,
+    snap: &guider_core::perception::Snapshot,
+    labels: &[u32],
+    n_candidates: usize,
+) -> (Option<[f64; 3]>, Vec<usize>) {
+    let (mut sum, mut n) = ([0.0f64; 3], 0usize);
+    let mut overlap = vec![0usize; n_candidates];
+    let w = snap.depth.width as usize;
+    let [u0, v0, u1, v1] = o.bbox;
+    for v in v0..=v1 {
+        for u in u0..=u1 {
+            let i = v as usize * w + u as usize;
+            if !o.mask.data[i] {
+                continue;
+            }
+            if let Some(c) = overlap.get_mut(labels[i] as usize) {
+                *c += 1;
+            }
+            if let Some(z) = snap.depth.metres(u, v) {
+                let p = guider_core::vision::transform(
+                    &snap.pose,
+                    snap.intrinsics.reproject(u as f64, v as f64, z),
+                );
+                sum.iter_mut().zip(p).for_each(|(s, q)| *s += q);
+                n += 1;
+            }
+        }
+    }
+    ((n > 0).then(|| sum.map(|s| s / n as f64)), overlap)
+}
+
+/// The candidate an object overlaps most (ties to the lower index), if any.
+fn most_overlapped(overlap: &[usize]) -> Option<usize> {
+    overlap
+        .iter()
+        .enumerate()
+        .filter(|&(_, &ov)| ov > 0)
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
+        .map(|(j, _)| j)
 }
 
 /// `perc.object_pooling`: connected-object pooling into the object list, each object with its 3D
@@ -694,15 +856,8 @@ impl guider_core::Cue for PoolingStage {
             .find(|c| !c.centroids.is_empty() && c.labels.len() == c.points.len())
             .filter(|_| self.cfg.centroid == CentroidFrom::Cluster)
             .map(|c| ClusterPixels::new(c, snap));
-        let candidates = crate::candidates::components(&ins.merged);
-        let mut labels = vec![NO_INSTANCE; field.p.data.len()];
-        for (j, c) in candidates.iter().enumerate() {
-            for (l, &m) in labels.iter_mut().zip(&c.data) {
-                if m {
-                    *l = j as u32;
-                }
-            }
-        }
+        let candidates = crate::candidates::candidates(ins, &snap.depth);
+        let labels = candidate_labels(&candidates, field.p.data.len());
         let pooled = pool_supported(&field.p, &self.cfg, support.as_ref(), Some(&labels))
             .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         let mut out = guider_core::perception::Detections::default();
@@ -712,74 +867,45 @@ impl guider_core::Cue for PoolingStage {
                 pooled.unsupported, self.cfg.min_support, self.cfg.support_height
             ));
         }
-        let mut no_depth = 0usize;
-        for o in pooled.objects {
-            let k = out.objects.len();
-            // One pass over the object's bounding box: its 3D centroid (the mean base-frame point
-            // of its pixels with a depth reading) and its overlap with each candidate object.
-            let (mut sum, mut n) = ([0.0f64; 3], 0usize);
-            let mut overlap = vec![0usize; candidates.len()];
-            let w = snap.depth.width as usize;
-            let [u0, v0, u1, v1] = o.bbox;
-            for v in v0..=v1 {
-                for u in u0..=u1 {
-                    let i = v as usize * w + u as usize;
-                    if !o.mask.data[i] {
-                        continue;
-                    }
-                    if let Some(c) = overlap.get_mut(labels[i] as usize) {
-                        *c += 1;
-                    }
-                    if let Some(z) = snap.depth.metres(u, v) {
-                        let p = guider_core::vision::transform(
-                            &snap.pose,
-                            snap.intrinsics.reproject(u as f64, v as f64, z),
-                        );
-                        sum.iter_mut().zip(p).for_each(|(s, q)| *s += q);
-                        n += 1;
-                    }
-                }
-            }
-            if n == 0 {
-                // No 3D point: no centroid for the end-effector layer, so not an object.
-                no_depth += 1;
-                continue;
-            }
-            let centroid = clustered
-                .as_ref()
-                .and_then(|c| c.centroid_of(&o.mask))
-                .unwrap_or(sum.map(|s| s / n as f64));
-            // Verdicts: those of the candidate object that overlaps this object most (ties to
-            // the lower index).
-            let best = overlap
-                .iter()
-                .enumerate()
-                .filter(|&(_, &ov)| ov > 0)
-                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
-                .map(|(j, _)| j);
-            // A check that does not apply to the tool judged nothing: no entry, rather than
-            // "infeasible".
-            let feasible = feas
-                .iter()
-                .filter(|f| crate::feasibility_stage::applied(f))
-                .map(|f| {
-                    (
-                        f.check.clone(),
-                        best.and_then(|j| f.verdicts.get(j))
-                            .is_some_and(|v| v.feasible),
-                    )
-                })
-                .collect();
+        // A check that does not apply to the tool judged nothing: no entry at all.
+        let ran: Vec<_> = feas
+            .iter()
+            .copied()
+            .filter(|f| crate::feasibility_stage::applied(f))
+            .collect();
+        let total = pooled.objects.len();
+        // Objects without any 3D point have no centroid for the end-effector layer: dropped.
+        let measured: Vec<_> = pooled
+            .objects
+            .into_iter()
+            .filter_map(|o| {
+                let (mean, overlap) = measure(&o, snap, &labels, candidates.len());
+                mean.map(|m| (o, m, most_overlapped(&overlap)))
+            })
+            .collect();
+        let votes: Vec<_> = measured
+            .iter()
+            .map(|(o, ..)| clustered.as_ref().and_then(|c| c.cluster_of(&o.mask)))
+            .collect();
+        let owners = exclusive_clusters(&votes);
+        for ((o, mean, best), owner) in measured.into_iter().zip(owners) {
+            let centroid = match (owner, &clustered) {
+                (Some(k), Some(c)) => c.cloud.centroids[k],
+                _ => mean,
+            };
+            let (feasible, not_judged) = verdicts_of(&ran, best);
             out.objects.push(guider_core::perception::Detection {
-                id: format!("obj_{k}"),
+                id: format!("obj_{}", out.objects.len()),
                 pixels: o.pixels,
                 bbox: o.bbox,
                 mask: o.mask,
                 centroid,
                 g: o.g,
                 feasible,
+                not_judged,
             });
         }
+        let no_depth = total - out.objects.len();
         if no_depth > 0 {
             out.warnings.push(format!(
                 "{no_depth} salient region(s) dropped: no depth reading, so no 3D centroid"
@@ -854,7 +980,11 @@ mod tests {
 
     #[test]
     fn pieces_on_one_instance_are_one_object_unless_regroup_is_none() {
-        let cfg = ObjectPoolingConfig::default();
+        // The Otsu pass may cut instance pixels only with the literal scope.
+        let cfg = ObjectPoolingConfig {
+            otsu_scope: OtsuScope::Blob,
+            ..Default::default()
+        };
         // The whole blob is instance 4; the left strip also touches instance 2 at 3 pixels.
         let mut labels = vec![NO_INSTANCE; 300];
         for v in 3..7 {
@@ -871,6 +1001,11 @@ mod tests {
         assert_eq!(one.objects[0].bbox, [2, 3, 21, 6]);
         // One relevant object (g_raw = 0.9 > τ_rs) gets g_max.
         assert_eq!(one.objects[0].g, 0.7);
+        // With the default scope the dim bar lies on instance 4 and stays: one 80 px object
+        // (instance 2's 3 px sliver goes with it), g_raw = 0.2.
+        let halo = pool_supported(&striped(), &Default::default(), None, Some(&labels)).unwrap();
+        assert_eq!((halo.objects.len(), halo.objects[0].pixels), (1, 80));
+        assert!((halo.objects[0].g_raw - 0.2).abs() < 1e-7);
         let literal = ObjectPoolingConfig {
             regroup: Regroup::None,
             ..cfg
@@ -890,6 +1025,101 @@ mod tests {
         let sep = pool_supported(&striped(), &cfg, None, Some(&labels)).unwrap();
         assert_eq!(sep.objects.len(), 2);
         assert!(pool_supported(&striped(), &cfg, None, Some(&labels[..10])).is_err());
+    }
+
+    #[test]
+    fn otsu_keeps_an_instance_in_a_brighter_objects_blob_unless_the_scope_is_blob() {
+        // One blob: a bright object (0.9, u ∈ [2, 6)) touching a dim one (0.05, u ∈ [6, 14)),
+        // each its own instance, and a dim halo row (0.05, v = 7) on no instance.
+        let mut m = map(20, 10);
+        fill(&mut m, 2..6, 3..7, 0.9);
+        fill(&mut m, 6..14, 3..7, 0.05);
+        fill(&mut m, 2..14, 7..8, 0.05);
+        let mut labels = vec![NO_INSTANCE; 200];
+        for v in 3..7 {
+            for u in 2..14 {
+                labels[v * 20 + u] = if u < 6 { 0 } else { 1 };
+            }
+        }
+        let cfg = ObjectPoolingConfig::default();
+        // Otsu: {0.05} 44 px vs {0.9} 16 px, ratio 0.056 ≤ 0.5. The halo row goes, the dim
+        // object stays; the two touch (one piece) but lie on two instances: two objects.
+        let out = pool_supported(&m, &cfg, None, Some(&labels)).unwrap();
+        let boxes: Vec<_> = out.objects.iter().map(|o| (o.pixels, o.bbox)).collect();
+        assert_eq!(boxes, [(16, [2, 3, 5, 6]), (32, [6, 3, 13, 6])]);
+        // The literal scope deletes the dim object with the halo: only the bright 16 px stay.
+        let blob = ObjectPoolingConfig {
+            otsu_scope: OtsuScope::Blob,
+            ..cfg.clone()
+        };
+        let out = pool_supported(&m, &blob, None, Some(&labels)).unwrap();
+        assert_eq!(out.objects.len(), 1);
+        assert_eq!(
+            (out.objects[0].pixels, out.objects[0].bbox),
+            (16, [2, 3, 5, 6])
+        );
+        // Without instance labels the scope makes no difference.
+        assert_eq!(pool(&m, &cfg).unwrap(), pool(&m, &blob).unwrap());
+    }
+
+    #[test]
+    fn no_two_objects_take_one_clusters_centroid() {
+        // Objects 0..4 voting (cluster, votes): 0 and 2 both for cluster 5 (2 has more), 1 for
+        // 3 alone, 3 for nothing, 4 ties 2 for cluster 5 (the earlier object wins the tie).
+        let votes = [
+            Some((5, 10)),
+            Some((3, 4)),
+            Some((5, 12)),
+            None,
+            Some((5, 12)),
+        ];
+        assert_eq!(
+            exclusive_clusters(&votes),
+            vec![None, Some(3), Some(5), None, None]
+        );
+        assert!(exclusive_clusters(&[]).is_empty());
+    }
+
+    #[test]
+    fn an_object_no_check_judged_has_no_verdict_and_a_reason() {
+        use guider_core::perception::{Feasibility, ObjectVerdict};
+        let verdict = |feasible, reason: Option<&str>| ObjectVerdict {
+            feasible,
+            reason: reason.map(String::from),
+            rects: Vec::new(),
+        };
+        let bbox = Feasibility {
+            check: "bbox".into(),
+            verdicts: vec![
+                verdict(true, None),
+                verdict(false, Some("no metric scale γ")),
+            ],
+            masks: vec![("bbox".into(), Mask::empty(1, 1))],
+            unjudged: Mask::empty(1, 1),
+        };
+        let morph = Feasibility {
+            check: "morph".into(),
+            verdicts: vec![verdict(false, None), verdict(false, None)],
+            ..bbox.clone()
+        };
+        let (f, why) = verdicts_of(&[&bbox, &morph], Some(0));
+        assert_eq!(
+            f,
+            [("bbox".into(), Some(true)), ("morph".into(), Some(false))].into()
+        );
+        assert!(why.is_empty());
+        let (f, why) = verdicts_of(&[&bbox, &morph], Some(1));
+        assert_eq!(
+            f,
+            [("bbox".into(), None), ("morph".into(), Some(false))].into()
+        );
+        assert_eq!(why, [("bbox".into(), "no metric scale γ".into())].into());
+        // On no candidate: nothing judged it.
+        let (f, why) = verdicts_of(&[&bbox, &morph], None);
+        assert!(f.values().all(|v| v.is_none()));
+        assert_eq!(why["morph"], NO_CANDIDATE_REASON);
+        // A candidate index past the verdicts (should not happen) is not judged either.
+        assert_eq!(verdicts_of(&[&bbox], Some(7)).0["bbox"], None);
     }
 
     #[test]
@@ -1237,6 +1467,7 @@ mod tests {
                 "n_min",
                 "otsu",
                 "otsu_max_ratio",
+                "otsu_scope",
                 "tau_rs",
                 "g_min",
                 "g_max",

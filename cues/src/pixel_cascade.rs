@@ -6,7 +6,9 @@
 //!    σ_c = 240 px around the principal point. `(u, v)` is the integer pixel index, whose centre
 //!    is at coordinate `(u, v)` in the convention of `Intrinsics::project` (ROS / OpenCV);
 //! 2. for each feasibility mask M in the tool's list (M_bbox, M_morph, M_adv-obj, M_adv-rect):
-//!    `P ← λ_in P` where M = 1 and `λ_out P` where M = 0, λ_in = 1.2, λ_out = 0.4;
+//!    `P ← λ_in P` where M = 1 and `λ_out P` where M = 0, λ_in = 1.2, λ_out = 0.4. An object the
+//!    check could not judge lies on no mask, so it gets λ_out (as the paper's masks imply);
+//!    `unjudged = "neutral"` gives it the factor 1 for that check instead;
 //! 3. depth weighting `P ← w_d ⊙ P`, `w_d = exp(−α_d (z − z0)²)`, α_d = 1.5 m⁻², z0 = 1 m,
 //!    only where `P > 0.3` (strictly, the P after step 2) and the depth is valid (finite, > 0);
 //!    other pixels are unchanged;
@@ -48,6 +50,19 @@ pub struct PixelCascadeConfig {
     pub floor: f64,
     /// Whether to clip P to 1 after every step; default false (see the module doc).
     pub clip_to_unit: bool,
+    /// The factor on a candidate object a check could not judge (docs/paper-notes.md):
+    /// `"outside"` (default) λ_out, as on no mask; `"neutral"` 1 for that check.
+    pub unjudged: Unjudged,
+}
+
+/// See [`PixelCascadeConfig::unjudged`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unjudged {
+    /// λ_out: the object lies on no feasibility mask.
+    Outside,
+    /// Factor 1 for the check that did not judge it.
+    Neutral,
 }
 
 impl Default for PixelCascadeConfig {
@@ -61,6 +76,7 @@ impl Default for PixelCascadeConfig {
             depth_gate: 0.3,
             floor: 0.01,
             clip_to_unit: false,
+            unjudged: Unjudged::Outside,
         }
     }
 }
@@ -145,6 +161,14 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "true | false",
         doc: "clip P to 1 after every step (the paper does not say; off keeps the boosts' order)",
     },
+    ParamSpec {
+        key: "unjudged",
+        symbol: "-",
+        unit: "-",
+        default: "\"outside\"",
+        range: "\"outside\" | \"neutral\"",
+        doc: "factor on an object a check could not judge: λ_out (on no mask) or 1 (neutral)",
+    },
 ];
 
 /// The cascade's maps.
@@ -183,6 +207,17 @@ pub enum CascadeError {
     BadName(String),
 }
 
+/// Runs the cascade with no neutral pixels: [`cascade_neutral`] with `neutral = &[]`.
+pub fn cascade(
+    p0: &FloatMap,
+    z: &FloatMap,
+    intrinsics: &Intrinsics,
+    masks: &[(&str, &Mask)],
+    cfg: &PixelCascadeConfig,
+) -> Result<CascadeOutput, CascadeError> {
+    cascade_neutral(p0, z, intrinsics, masks, &[], cfg)
+}
+
 /// Runs the cascade.
 ///
 /// # Arguments
@@ -191,14 +226,17 @@ pub enum CascadeError {
 ///   unknown.
 /// * `intrinsics` — gives the principal point (c_x, c_y).
 /// * `masks` — the tool's feasibility masks in order, with their stage names.
+/// * `neutral` — per mask (missing entries: none), the pixels where its factor is 1 rather than
+///   λ_in or λ_out (the objects its check could not judge, with `unjudged = "neutral"`).
 ///
 /// # Returns
 /// Every intermediate map and P*.
-pub fn cascade(
+pub fn cascade_neutral(
     p0: &FloatMap,
     z: &FloatMap,
     intrinsics: &Intrinsics,
     masks: &[(&str, &Mask)],
+    neutral: &[Option<&Mask>],
     cfg: &PixelCascadeConfig,
 ) -> Result<CascadeOutput, CascadeError> {
     let (w, h) = (p0.width, p0.height);
@@ -224,6 +262,15 @@ pub fn cascade(
         }
         names.push(name);
         size(name, (m.width, m.height), m.data.len())?;
+    }
+    for (name, m) in masks.iter().zip(neutral) {
+        if let Some(m) = m {
+            size(
+                &format!("{} (unjudged)", name.0),
+                (m.width, m.height),
+                m.data.len(),
+            )?;
+        }
     }
     if let Some((index, &value)) = p0
         .data
@@ -258,10 +305,13 @@ pub fn cascade(
         .collect();
     stages.push(("center".into(), map(p.clone())));
 
-    // (ii) one multiplication per feasibility mask.
-    for (name, m) in masks {
-        for (v, &inside) in p.iter_mut().zip(&m.data) {
-            let lambda = if inside {
+    // (ii) one multiplication per feasibility mask (factor 1 on its neutral pixels).
+    for (j, (name, m)) in masks.iter().enumerate() {
+        let neutral = neutral.get(j).copied().flatten();
+        for (i, (v, &inside)) in p.iter_mut().zip(&m.data).enumerate() {
+            let lambda = if neutral.is_some_and(|n| n.data[i]) {
+                1.0
+            } else if inside {
                 cfg.lambda_in
             } else {
                 cfg.lambda_out
@@ -310,16 +360,22 @@ impl guider_core::Cue for CascadeStage {
         let snap = ctx.snapshot()?;
         let fused = ctx.inputs.pixels("fused")?;
         let feas = ctx.inputs.feasibility("feasibility")?;
-        let masks: Vec<(&str, &Mask)> = feas
+        let applied: Vec<&guider_core::perception::Feasibility> = feas
             .iter()
+            .copied()
             .filter(|f| self.tool.applies(&f.check))
+            .collect();
+        let masks: Vec<(&str, &Mask)> = applied
+            .iter()
             .flat_map(|f| f.masks.iter().map(|(n, m)| (n.as_str(), m)))
             .collect();
-        let o = cascade(
+        let neutral = neutral_masks(&applied, self.cfg.unjudged);
+        let o = cascade_neutral(
             &fused.p,
             &fused.zbuffer,
             &snap.intrinsics,
             &masks,
+            &neutral,
             &self.cfg,
         )
         .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
@@ -340,6 +396,22 @@ impl guider_core::Cue for CascadeStage {
     }
 }
 
+/// Per mask of `applied` (in the order their masks are listed), the pixels its factor leaves
+/// alone: the objects its check could not judge with `Unjudged::Neutral`, none otherwise.
+fn neutral_masks<'a>(
+    applied: &[&'a guider_core::perception::Feasibility],
+    unjudged: Unjudged,
+) -> Vec<Option<&'a Mask>> {
+    applied
+        .iter()
+        .flat_map(|f| {
+            let n = (unjudged == Unjudged::Neutral && f.unjudged.data.iter().any(|&b| b))
+                .then_some(&f.unjudged);
+            f.masks.iter().map(move |_| n)
+        })
+        .collect()
+}
+
 /// The stage's parameters: the tool file, then the cascade's own.
 const STAGE_PARAMS: &[ParamSpec] = &[
     crate::feasibility_stage::TOOL_PARAM,
@@ -351,6 +423,7 @@ const STAGE_PARAMS: &[ParamSpec] = &[
     PARAMS_5,
     PARAMS_6,
     PARAMS_7,
+    PARAMS_8,
 ];
 const PARAMS_0: ParamSpec = PARAMS[0];
 const PARAMS_1: ParamSpec = PARAMS[1];
@@ -360,6 +433,7 @@ const PARAMS_4: ParamSpec = PARAMS[4];
 const PARAMS_5: ParamSpec = PARAMS[5];
 const PARAMS_6: ParamSpec = PARAMS[6];
 const PARAMS_7: ParamSpec = PARAMS[7];
+const PARAMS_8: ParamSpec = PARAMS[8];
 
 fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     let (tool, rest) = crate::feasibility_stage::take_tool(t)?;
@@ -629,7 +703,51 @@ mod tests {
         let t: toml::Table = toml::from_str("sigma_c = 100.0\nclip_to_unit = true").unwrap();
         let p: PixelCascadeConfig = guider_core::params::parse(&t).unwrap();
         assert!(p.clip_to_unit && p.sigma_c == 100.0 && p.lambda_in == 1.2);
-        assert_eq!(PARAMS.len(), 8);
+        assert_eq!(PARAMS.len(), 9);
         assert_eq!(PARAMS[7].key, "clip_to_unit");
+        let t: toml::Table = toml::from_str("unjudged = \"neutral\"").unwrap();
+        let p: PixelCascadeConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!(p.unjudged, Unjudged::Neutral);
+        let t: toml::Table = toml::from_str("unjudged = \"skip\"").unwrap();
+        let e = guider_core::params::parse::<PixelCascadeConfig>(&t).unwrap_err();
+        assert_eq!(e.key, "unjudged");
+    }
+
+    #[test]
+    fn an_unjudged_object_gets_lambda_out_unless_neutral() {
+        // Two pixels of P⁽⁰⁾ = 0.5, no centre bias to speak of, no depth: pixel 0 is on the
+        // check's mask, pixel 1 is an object the check could not judge.
+        let p0 = fmap(2, 1, vec![0.5, 0.5]);
+        let z = fmap(2, 1, vec![f32::NAN; 2]);
+        let k = cam(2, 1, 0.5, 0.0);
+        let cfg = PixelCascadeConfig {
+            sigma_c: 1e9,
+            ..Default::default()
+        };
+        let mut on = Mask::empty(2, 1);
+        on.data[0] = true;
+        let mut unjudged = Mask::empty(2, 1);
+        unjudged.data[1] = true;
+        let masks = [("morph", &on)];
+        let outside = cascade(&p0, &z, &k, &masks, &cfg).unwrap();
+        assert!(close(outside.stages[1].1.data[0], 0.6) && close(outside.stages[1].1.data[1], 0.2));
+        let neutral = cascade_neutral(&p0, &z, &k, &masks, &[Some(&unjudged)], &cfg).unwrap();
+        assert!(close(neutral.stages[1].1.data[0], 0.6) && close(neutral.stages[1].1.data[1], 0.5));
+        // The stage's selection: neutral pixels only with the key, one entry per mask.
+        let f = guider_core::perception::Feasibility {
+            check: "adv".into(),
+            verdicts: Vec::new(),
+            masks: vec![
+                ("adv_obj".into(), on.clone()),
+                ("adv_rect".into(), on.clone()),
+            ],
+            unjudged: unjudged.clone(),
+        };
+        let n = neutral_masks(&[&f], Unjudged::Neutral);
+        assert_eq!(n, vec![Some(&unjudged), Some(&unjudged)]);
+        assert_eq!(neutral_masks(&[&f], Unjudged::Outside), vec![None, None]);
+        // A neutral mask of the wrong size is refused.
+        let small = Mask::empty(1, 1);
+        assert!(cascade_neutral(&p0, &z, &k, &masks, &[Some(&small)], &cfg).is_err());
     }
 }

@@ -3,7 +3,9 @@
 //! masks with confidence below τ_conf = 0.4 are rejected, and the rest are merged,
 //! `F(u, v) = ⋁_i M_i*(u, v)`).
 //!
-//! A prompt is a projected cluster centroid `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)`; its seed is
+//! A prompt is a projected cluster centroid `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)`; with
+//! `prompt = "member"` (default, [`prompts_of`]) a centroid that falls off its cluster (an L-shaped
+//! tool's centroid lies on the table) is replaced by the cluster member nearest it. Its seed is
 //! the nearest pixel `(round u, round v)` (pixel centres at integer coordinates, as in
 //! [`Intrinsics::project`]). If the seed has no depth, the nearest pixel with depth within
 //! `seed_radius` is used (ties in raster order).
@@ -65,7 +67,37 @@ pub struct PromptedSegmentationConfig {
     /// Search radius for a seed with depth when the prompt pixel has none; px; default 2;
     /// range [0, 50].
     pub seed_radius: u32,
+    /// Where a cluster's prompt lies ([`PromptAt`], docs/paper-notes.md); default `"member"`.
+    pub prompt: PromptAt,
 }
+
+/// Where a cluster's prompt lies (the `prompt` key of both prompted cues).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PromptAt {
+    /// The projected centroid when its pixel's depth reading belongs to the cluster (its
+    /// back-projected point lies within [`ON_CLUSTER_TOL`] of a member), else the cluster member
+    /// nearest the centroid.
+    Member,
+    /// The projected centroid always (the paper's literal prompt).
+    Centroid,
+}
+
+/// Distance from the prompt pixel's back-projected point to the nearest cluster member within
+/// which the prompt is on its cluster (m): twice a 5 mm voxel, so that a surface point between
+/// two voxel centres of the cluster, with sensor noise, is on it; a table point under an
+/// L-shaped tool's centroid is centimetres from every member.
+pub const ON_CLUSTER_TOL: f64 = 0.01;
+
+/// The `prompt` key, shared by every prompted segmentation cue.
+pub const PROMPT_PARAM: ParamSpec = ParamSpec {
+    key: "prompt",
+    symbol: "-",
+    unit: "-",
+    default: "\"member\"",
+    range: "\"member\" | \"centroid\"",
+    doc: "a cluster's prompt: its projected centroid, replaced by the member nearest it when the centroid's pixel is off the cluster (member), or always the centroid (centroid, literal)",
+};
 
 impl Default for PromptedSegmentationConfig {
     fn default() -> Self {
@@ -82,6 +114,7 @@ impl Default for PromptedSegmentationConfig {
             color_step: 30.0,
             plane_tol: 0.005,
             seed_radius: 2,
+            prompt: PromptAt::Member,
         }
     }
 }
@@ -215,6 +248,7 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "[0, 50]",
         doc: "search radius for a seed with depth when the prompt pixel has none",
     },
+    PROMPT_PARAM,
 ];
 
 /// The support plane `n·p + d = 0` in the camera optical frame, unit normal pointing toward the
@@ -601,22 +635,100 @@ pub fn segment(
     Ok(Segmentation { masks, f })
 }
 
-/// The prompts of a clustered cloud: its centroids (base frame) projected into the snapshot's
-/// image, `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)` in the camera frame; centroids behind the
-/// camera give none. Shared by every prompted segmentation cue.
+/// The prompts of a clustered cloud, one per centroid that lies in front of the camera: the
+/// centroid (base frame) projected into the snapshot's image,
+/// `(u, v) = (f_x X/Z + c_x, f_y Y/Z + c_y)` in the camera frame; with [`PromptAt::Member`], a
+/// projected centroid off its cluster ([`on_cluster`]) is replaced by the member nearest the
+/// centroid ([`nearest_members`]). Shared by every prompted segmentation cue.
 pub fn prompts_of(
     clusters: &guider_core::perception::PointCloud,
     snap: &guider_core::perception::Snapshot,
+    at: PromptAt,
 ) -> Vec<[f64; 2]> {
     let to_cam = snap.pose.inverse();
-    clusters
-        .centroids
+    let project = |p: [f64; 3]| {
+        snap.intrinsics
+            .project(guider_core::vision::transform(&to_cam, p))
+    };
+    let projected: Vec<Option<[f64; 2]>> = clusters.centroids.iter().map(|&c| project(c)).collect();
+    if at == PromptAt::Centroid || clusters.labels.len() != clusters.points.len() {
+        return projected.into_iter().flatten().collect();
+    }
+    let on = on_cluster(clusters, snap, &projected);
+    let nearest = nearest_members(clusters);
+    let w = snap.depth.width;
+    projected
         .iter()
-        .filter_map(|&c| {
-            snap.intrinsics
-                .project(guider_core::vision::transform(&to_cam, c))
+        .enumerate()
+        .filter_map(|(k, uv)| {
+            let uv = (*uv)?;
+            if on[k] {
+                return Some(uv);
+            }
+            let Some(i) = nearest[k] else { return Some(uv) };
+            match clusters.pixels.get(i) {
+                Some(&px) if clusters.pixels.len() == clusters.points.len() => {
+                    Some([(px % w) as f64, (px / w) as f64])
+                }
+                _ => project(clusters.points[i]).or(Some(uv)),
+            }
         })
         .collect()
+}
+
+/// Per cluster, whether its projected centroid `uv` is on it: the nearest pixel has a depth
+/// reading whose back-projected base-frame point lies within [`ON_CLUSTER_TOL`] of a member.
+pub fn on_cluster(
+    clusters: &guider_core::perception::PointCloud,
+    snap: &guider_core::perception::Snapshot,
+    uv: &[Option<[f64; 2]>],
+) -> Vec<bool> {
+    let seen: Vec<Option<[f64; 3]>> = uv
+        .iter()
+        .map(|p| {
+            let [u, v] = (*p)?;
+            let (u, v) = (u.round(), v.round());
+            let ok =
+                u >= 0.0 && v >= 0.0 && u < snap.depth.width as f64 && v < snap.depth.height as f64;
+            let z = ok
+                .then(|| snap.depth.metres(u as u32, v as u32))
+                .flatten()?;
+            Some(guider_core::vision::transform(
+                &snap.pose,
+                snap.intrinsics.reproject(u, v, z),
+            ))
+        })
+        .collect();
+    let mut on = vec![false; uv.len()];
+    for (p, &l) in clusters.points.iter().zip(&clusters.labels) {
+        let Some(k) = usize::try_from(l).ok().filter(|&k| k < on.len()) else {
+            continue;
+        };
+        if let Some(q) = seen[k] {
+            on[k] |= dist2(*p, q) <= ON_CLUSTER_TOL * ON_CLUSTER_TOL;
+        }
+    }
+    on
+}
+
+/// Per cluster (in centroid order), the index of its member point nearest its centroid (ties to
+/// the lower index); `None` for a cluster without members.
+pub fn nearest_members(clusters: &guider_core::perception::PointCloud) -> Vec<Option<usize>> {
+    let mut best: Vec<Option<(f64, usize)>> = vec![None; clusters.centroids.len()];
+    for (i, (p, &l)) in clusters.points.iter().zip(&clusters.labels).enumerate() {
+        let Some(k) = usize::try_from(l).ok().filter(|&k| k < best.len()) else {
+            continue;
+        };
+        let d = dist2(*p, clusters.centroids[k]);
+        if best[k].is_none_or(|(b, _)| d < b) {
+            best[k] = Some((d, i));
+        }
+    }
+    best.into_iter().map(|b| b.map(|(_, i)| i)).collect()
+}
+
+fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
 }
 
 /// `perc.prompted_segmentation`: one mask and confidence per projected cluster centroid, filtered
@@ -633,7 +745,7 @@ impl guider_core::Cue for SegmentationStage {
     ) -> Result<(), guider_core::StageError> {
         let snap = ctx.snapshot()?;
         let clusters = ctx.inputs.cloud("clusters")?;
-        let prompts = prompts_of(clusters, snap);
+        let prompts = prompts_of(clusters, snap, self.cfg.prompt);
         let plane = clusters
             .plane
             .and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());
@@ -1066,8 +1178,118 @@ mod tests {
                 "use_color",
                 "color_step",
                 "plane_tol",
-                "seed_radius"
+                "seed_radius",
+                "prompt"
             ]
         );
+    }
+
+    /// A 20 × 20 snapshot at the identity pose (base = camera frame), f = 10 px, principal point
+    /// (10, 10), every pixel at `mm`.
+    fn flat_snapshot(mm: u16) -> guider_core::perception::Snapshot {
+        guider_core::perception::Snapshot {
+            t_ns: 0,
+            rgb: RgbImage {
+                width: 20,
+                height: 20,
+                data: vec![[0; 3]; 400],
+            },
+            depth: DepthImage {
+                width: 20,
+                height: 20,
+                mm: vec![mm; 400],
+            },
+            intrinsics: Intrinsics {
+                width: 20,
+                height: 20,
+                fx: 10.0,
+                fy: 10.0,
+                cx: 10.0,
+                cy: 10.0,
+            },
+            pose: Pose::identity(),
+        }
+    }
+
+    #[test]
+    fn a_prompt_off_its_cluster_moves_to_the_member_nearest_the_centroid() {
+        // An L at z = 0.9 m over a table at 1 m: arm A (x ∈ −0.5..0.5 step 0.1, y = −0.5),
+        // arm B (x = −0.5, y ∈ −0.4..0.2). Centroid (−0.1944, −0.3444, 0.9) projects to
+        // (7.84, 6.17) → pixel (8, 6), where the table is seen: its point (−0.2, −0.4, 1.0) is
+        // 14 cm or more from every member. The member nearest the centroid is A's (−0.2, −0.5, 0.9)
+        // (d² = 0.0242 against B's best 0.095), point 3, whose source pixel is 103 = (3, 5).
+        let mut points: Vec<[f64; 3]> = (0..11)
+            .map(|i| [-0.5 + 0.1 * i as f64, -0.5, 0.9])
+            .collect();
+        points.extend((0..7).map(|j| [-0.5, -0.4 + 0.1 * j as f64, 0.9]));
+        let n = points.len();
+        let c = points
+            .iter()
+            .fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
+        let cloud = guider_core::perception::PointCloud {
+            pixels: (0..n as u32).map(|i| 100 + i).collect(),
+            labels: vec![0; n],
+            centroids: vec![c.map(|v| v / n as f64)],
+            points,
+            ..Default::default()
+        };
+        let snap = flat_snapshot(1000);
+        assert_eq!(nearest_members(&cloud), vec![Some(3)]);
+        let literal = prompts_of(&cloud, &snap, PromptAt::Centroid);
+        assert_eq!(literal.len(), 1);
+        assert!((literal[0][0] - 7.8395).abs() < 1e-3 && (literal[0][1] - 6.1728).abs() < 1e-3);
+        assert_eq!(on_cluster(&cloud, &snap, &[Some(literal[0])]), vec![false]);
+        assert_eq!(
+            prompts_of(&cloud, &snap, PromptAt::Member),
+            vec![[3.0, 5.0]]
+        );
+        // Without source pixels the member itself is projected: (10·(−0.2)/0.9 + 10, ...).
+        let bare = guider_core::perception::PointCloud {
+            pixels: Vec::new(),
+            ..cloud.clone()
+        };
+        let p = prompts_of(&bare, &snap, PromptAt::Member);
+        assert!(
+            (p[0][0] - 7.7778).abs() < 1e-3 && (p[0][1] - 4.4444).abs() < 1e-3,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn a_prompt_on_its_cluster_stays() {
+        // One member at (0, 0, 0.9); the centroid's pixel (10, 10) reads 0.9 m: on the cluster.
+        let cloud = guider_core::perception::PointCloud {
+            points: vec![[0.0, 0.0, 0.9], [0.3, 0.3, 0.9]],
+            pixels: vec![0, 1],
+            labels: vec![0, -1],
+            centroids: vec![[0.0, 0.0, 0.9]],
+            ..Default::default()
+        };
+        let snap = flat_snapshot(900);
+        assert_eq!(
+            prompts_of(&cloud, &snap, PromptAt::Member),
+            vec![[10.0, 10.0]]
+        );
+        // 1 cm further the pixel's point is still within ON_CLUSTER_TOL; 2 cm is not.
+        assert_eq!(
+            on_cluster(&cloud, &flat_snapshot(909), &[Some([10.0, 10.0])]),
+            vec![true]
+        );
+        assert_eq!(
+            on_cluster(&cloud, &flat_snapshot(920), &[Some([10.0, 10.0])]),
+            vec![false]
+        );
+        // No reading at the prompt: off, so the member's pixel 0 = (0, 0) is the prompt.
+        assert_eq!(
+            prompts_of(&cloud, &flat_snapshot(0), PromptAt::Member),
+            vec![[0.0, 0.0]]
+        );
+        // The key parses and rejects other names.
+        let t: toml::Table = toml::from_str("prompt = \"centroid\"").unwrap();
+        let c: PromptedSegmentationConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!(c.prompt, PromptAt::Centroid);
+        let t: toml::Table = toml::from_str("prompt = \"middle\"").unwrap();
+        let e = guider_core::params::parse::<PromptedSegmentationConfig>(&t).unwrap_err();
+        assert_eq!(e.key, "prompt");
     }
 }

@@ -84,8 +84,9 @@ impl guider_core::Cue for FastSamStage {
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         let snap = ctx.snapshot()?;
-        let prompts = crate::prompted_segmentation::prompts_of(ctx.inputs.cloud("clusters")?, snap);
         let cfg = self.cfg.clone();
+        let clusters = ctx.inputs.cloud("clusters")?;
+        let prompts = crate::prompted_segmentation::prompts_of(clusters, snap, cfg.prompt);
         let (w, h) = (snap.rgb.width, snap.rgb.height);
         let (model, (iw, ih)) = self.model()?;
         let lb = letterbox(w, h, iw, ih).map_err(stage_err)?;

@@ -116,12 +116,19 @@ pub struct GraspRect {
 /// One object's verdict from one feasibility check.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectVerdict {
-    /// Whether the tool can grasp the object by this check.
+    /// Whether the tool can grasp the object by this check (false when not judged).
     pub feasible: bool,
-    /// Why not, when it cannot be decided (e.g. no depth on the mask).
+    /// Why the check could not judge the object (e.g. no depth on the mask); `None` when it did.
     pub reason: Option<String>,
     /// Grasp rectangles (advanced check).
     pub rects: Vec<GraspRect>,
+}
+
+impl ObjectVerdict {
+    /// The verdict, or `None` when the check could not judge the object (it has a reason).
+    pub fn judged(&self) -> Option<bool> {
+        self.reason.is_none().then_some(self.feasible)
+    }
 }
 
 /// A feasibility check's result over every candidate object.
@@ -133,6 +140,9 @@ pub struct Feasibility {
     pub verdicts: Vec<ObjectVerdict>,
     /// The masks the cascade multiplies by, by name (`bbox`; `adv_obj`, `adv_rect`; ...).
     pub masks: Vec<(String, Mask)>,
+    /// The pixels of the candidate objects the check could not judge (their verdict has a
+    /// reason); empty when it judged every one.
+    pub unjudged: Mask,
 }
 
 /// One object hypothesis leaving perception.
@@ -150,8 +160,12 @@ pub struct Detection {
     pub centroid: [f64; 3],
     /// Pooled score g_i, the object's p_i(0).
     pub g: f64,
-    /// Verdict per feasibility check name.
-    pub feasible: BTreeMap<String, bool>,
+    /// Verdict per feasibility check name that ran; `None` when that check did not judge this
+    /// object (the reason is in `not_judged`).
+    pub feasible: BTreeMap<String, Option<bool>>,
+    /// Why a check did not judge this object, per check name (only the checks whose
+    /// `feasible` entry is `None`).
+    pub not_judged: BTreeMap<String, String>,
 }
 
 /// The object list.
@@ -175,5 +189,24 @@ impl Detections {
                 p0: o.g,
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_verdict_with_a_reason_is_not_judged() {
+        let mut v = ObjectVerdict {
+            feasible: true,
+            reason: None,
+            rects: Vec::new(),
+        };
+        assert_eq!(v.judged(), Some(true));
+        v.feasible = false;
+        assert_eq!(v.judged(), Some(false));
+        v.reason = Some("no metric scale".into());
+        assert_eq!(v.judged(), None);
     }
 }

@@ -13,6 +13,7 @@ mod nav_eager;
 mod nav_props;
 mod onnx;
 mod perceive;
+mod perceive_faults;
 mod recording;
 mod registry;
 mod scheduler;

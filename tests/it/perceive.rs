@@ -89,7 +89,7 @@ fn every_object_found_once_near_its_true_centroid_and_feasibility_is_right() {
         for check in ["bbox", "morph", "adv"] {
             assert_eq!(
                 f.get(check),
-                Some(&want),
+                Some(&Some(want)),
                 "{} ({}) by {check}: {f:?}",
                 o.id,
                 names[best]

@@ -137,7 +137,7 @@ fn the_cup_seals_on_the_flat_box_the_85mm_gripper_rejects_and_not_on_the_fruit()
 
 /// A perceived object: the scene object whose visible centroid is nearest, that distance (m),
 /// and the object's feasibility verdicts.
-type Perceived = (String, f64, BTreeMap<String, bool>);
+type Perceived = (String, f64, BTreeMap<String, Option<bool>>);
 
 /// Runs the perception stages of `config` (the built-in one when `None`) on the rendered scene.
 fn perceive(config: Option<&Path>) -> (Scene, Camera, guider_core::Pipeline) {
@@ -188,7 +188,7 @@ fn objects(s: &Scene, cam: &Camera, p: &guider_core::Pipeline) -> Vec<Perceived>
 }
 
 /// The verdicts of the one perceived object that is `name` (its centroid within 1.5 cm).
-fn find(objs: &[Perceived], name: &str) -> BTreeMap<String, bool> {
+fn find(objs: &[Perceived], name: &str) -> BTreeMap<String, Option<bool>> {
     let hits: Vec<_> = objs.iter().filter(|o| o.0 == name).collect();
     assert_eq!(hits.len(), 1, "{name} found once: {objs:?}");
     assert!(hits[0].1 < 0.015, "{name}: {objs:?}");
@@ -201,10 +201,10 @@ fn a_config_variant_swaps_the_gripper_for_the_cup() {
     // The paper's pipeline (2F-85): the box is infeasible by all three checks.
     let (s, cam, p) = perceive(None);
     let f = find(&objects(&s, &cam, &p), "flat_box");
-    let all = |v: bool| -> BTreeMap<String, bool> {
+    let all = |v: bool| -> BTreeMap<String, Option<bool>> {
         ["adv", "bbox", "morph"]
             .into_iter()
-            .map(|c| (c.to_string(), v))
+            .map(|c| (c.to_string(), Some(v)))
             .collect()
     };
     assert_eq!(f, all(false));
@@ -257,7 +257,7 @@ fn a_config_variant_swaps_the_gripper_for_the_cup() {
     assert_eq!(names, ["fused", "center", "suction", "depth", "floor"]);
     // The objects carry the suction verdict only: the box seals, the fruit does not.
     let objs = objects(&s, &cam, &p);
-    let only = |v: bool| [("suction".to_string(), v)].into_iter().collect();
+    let only = |v: bool| [("suction".to_string(), Some(v))].into_iter().collect();
     assert_eq!(find(&objs, "flat_box"), only(true), "{objs:?}");
     assert_eq!(find(&objs, "fruit"), only(false), "{objs:?}");
 }
