@@ -261,12 +261,18 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
             r.verdict.feasible, v.feasible,
             "stage and function disagree"
         );
-        width.insert(run.object_of(c), r.width_m);
+        // An object's width is its largest candidate's (a depth step can cut a sliver of a few
+        // pixels off an object's face into a mask of its own, which touches but does not
+        // overlap the main one, so it is a candidate of its own).
+        let e = width.entry(run.object_of(c)).or_insert((0, f64::NAN));
+        if c.count() > e.0 {
+            *e = (c.count(), r.width_m);
+        }
     }
     let px = 0.0016;
     for (name, lo, hi) in EXPECTED_WIDTH {
         let (lo, hi) = (lo * 0.97 - 2.0 * px, hi * 1.03 + px);
-        let w = width[name];
+        let w = width[name].1;
         assert!(lo <= w && w <= hi, "{name}: {w} m, expected [{lo}, {hi}]");
         let rejected = hi < cfg.min_width;
         assert!(
