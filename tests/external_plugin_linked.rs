@@ -210,7 +210,9 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
     for o in &run.detections.objects {
         let name = run.object_of(&o.mask);
         assert!(
-            verdict.insert(name, o.feasible["min_width"]).is_none(),
+            verdict
+                .insert(name, o.feasible["min_width"].unwrap())
+                .is_none(),
             "{name} found twice"
         );
         // The other checks' verdicts are still attached.
@@ -244,11 +246,12 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
     );
 
     // The widths behind the verdicts: the plugin's own function on each candidate object (the
-    // components of F, the stage's input) gives the stage's verdicts.
+    // kept instance masks, overlapping ones merged, drop-out holes filled) gives the stage's
+    // verdicts.
     let snap = &run.snapshot;
     let tool = Tool::load(&root().join("tests/external_plugin/configs/wide_jaw.toml")).unwrap();
     let cfg = MinWidthConfig { min_width: 0.08 };
-    let candidates = guider_cues::candidates::components(&run.instances.merged);
+    let candidates = guider_cues::candidates::candidates(&run.instances, &snap.depth);
     assert_eq!(candidates.len(), run.min_width.verdicts.len());
     let mut width = BTreeMap::new();
     for (c, v) in candidates.iter().zip(&run.min_width.verdicts) {
@@ -258,12 +261,18 @@ fn the_variant_rejects_the_cubes_and_the_fruit_and_accepts_the_can_and_the_drill
             r.verdict.feasible, v.feasible,
             "stage and function disagree"
         );
-        width.insert(run.object_of(c), r.width_m);
+        // An object's width is its largest candidate's (a depth step can cut a sliver of a few
+        // pixels off an object's face into a mask of its own, which touches but does not
+        // overlap the main one, so it is a candidate of its own).
+        let e = width.entry(run.object_of(c)).or_insert((0, f64::NAN));
+        if c.count() > e.0 {
+            *e = (c.count(), r.width_m);
+        }
     }
     let px = 0.0016;
     for (name, lo, hi) in EXPECTED_WIDTH {
         let (lo, hi) = (lo * 0.97 - 2.0 * px, hi * 1.03 + px);
-        let w = width[name];
+        let w = width[name].1;
         assert!(lo <= w && w <= hi, "{name}: {w} m, expected [{lo}, {hi}]");
         let rejected = hi < cfg.min_width;
         assert!(
