@@ -42,6 +42,12 @@ pub struct HdbscanConfig {
     pub min_samples: Option<usize>,
     /// Implementation: `"boruvka"` (accelerated, default) or `"prim"` (the `hdbscan` crate).
     pub algorithm: HdbscanAlgorithm,
+    /// Gap that splits a cluster (not in the paper): a cluster whose own points fall into pieces
+    /// more than `split_gap` apart in xyz (single linkage) is split into those pieces, pieces of
+    /// fewer than `min_cluster_size` points becoming noise; m; default 0.006 (three 2 mm
+    /// voxels); range [0, inf), 0 = HDBSCAN's clusters as they are (the paper's literal
+    /// reading).
+    pub split_gap: f64,
 }
 
 impl Default for HdbscanConfig {
@@ -50,6 +56,7 @@ impl Default for HdbscanConfig {
             min_cluster_size: 15,
             min_samples: None,
             algorithm: HdbscanAlgorithm::Boruvka,
+            split_gap: 0.006,
         }
     }
 }
@@ -80,6 +87,14 @@ pub const PARAMS: &[ParamSpec] = &[
         range: "\"boruvka\" | \"prim\"",
         doc: "Borůvka MST over a kd-tree (accelerated HDBSCAN), or the hdbscan crate's Prim (reference)",
     },
+    ParamSpec {
+        key: "split_gap",
+        symbol: "-",
+        unit: "m",
+        default: "0.006",
+        range: "[0, inf), 0 = off",
+        doc: "a cluster whose points fall into pieces more than this apart (xyz) is split into them",
+    },
 ];
 
 impl HdbscanConfig {
@@ -89,6 +104,10 @@ impl HdbscanConfig {
             .check("min_cluster_size", self.min_cluster_size as f64)?;
         if let Some(k) = self.min_samples {
             Range::new(1.0, true, f64::INFINITY, false).check("min_samples", k as f64)?;
+        }
+        Range::NON_NEGATIVE.check("split_gap", self.split_gap)?;
+        if self.split_gap.is_infinite() {
+            return Err(ParamError::new("split_gap", "must be finite"));
         }
         Ok(())
     }
@@ -262,11 +281,152 @@ pub fn cluster(
     if n < mcs || n < k {
         return Ok(Clustering::from_labels(&vec![-1; n], points));
     }
-    let labels = match cfg.algorithm {
-        HdbscanAlgorithm::Boruvka => hdbscan_boruvka::hdbscan(features, mcs, k)?,
-        HdbscanAlgorithm::Prim => prim_labels(features, mcs, k)?,
+    let run = |f: &[Feature]| match cfg.algorithm {
+        HdbscanAlgorithm::Boruvka => hdbscan_boruvka::hdbscan(f, mcs, k),
+        HdbscanAlgorithm::Prim => prim_labels(f, mcs, k),
     };
-    Ok(Clustering::from_labels(&labels, points))
+    let labels = run(features)?;
+    if cfg.split_gap == 0.0 {
+        return Ok(Clustering::from_labels(&labels, points));
+    }
+    Ok(Clustering::from_labels(
+        &split_at_gaps(&labels, points, cfg.split_gap, mcs),
+        points,
+    ))
+}
+
+/// Splits every cluster whose own points fall into pieces more than `gap` apart (xyz, single
+/// linkage: [`xyz_groups`] of the cluster's points) into those pieces; a piece of fewer than
+/// `min_size` points becomes noise. Labels are any non-negative ids (−1 noise) in, distinct ids
+/// out (renumber with [`Clustering::from_labels`]).
+///
+/// # Example
+/// ```
+/// use guider_cues::cluster_hdbscan::split_at_gaps;
+/// let pts = [[0.0, 0.0, 0.0], [0.004, 0.0, 0.0], [0.05, 0.0, 0.0], [0.054, 0.0, 0.0], [0.2, 0.0, 0.0]];
+/// let l = split_at_gaps(&[0, 0, 0, 0, 0], &pts, 0.006, 2);
+/// assert_eq!(l, vec![0, 0, 1, 1, -1]);
+/// ```
+pub fn split_at_gaps(labels: &[i32], points: &[[f64; 3]], gap: f64, min_size: usize) -> Vec<i32> {
+    use rayon::prelude::*;
+    let k = labels.iter().map(|&l| l + 1).max().unwrap_or(0).max(0) as usize;
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); k];
+    for (i, &l) in labels.iter().enumerate() {
+        if l >= 0 {
+            members[l as usize].push(i);
+        }
+    }
+    let pieces: Vec<Vec<Vec<usize>>> = members
+        .par_iter()
+        .map(|m| {
+            let pts: Vec<[f64; 3]> = m.iter().map(|&i| points[i]).collect();
+            xyz_groups(&pts, gap)
+                .into_iter()
+                .map(|g| g.into_iter().map(|j| m[j]).collect())
+                .collect()
+        })
+        .collect();
+    let mut out = vec![-1i32; labels.len()];
+    let mut next = 0;
+    for piece in pieces.into_iter().flatten() {
+        if piece.len() >= min_size {
+            for i in piece {
+                out[i] = next;
+            }
+            next += 1;
+        }
+    }
+    out
+}
+
+/// The groups of points linked by chains of xyz distances ≤ `gap` (single linkage at `gap`),
+/// each group's indices increasing, the groups in order of their smallest index. Non-finite
+/// points are each a group of their own.
+///
+/// # Example
+/// ```
+/// use guider_cues::cluster_hdbscan::xyz_groups;
+/// let pts = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.004, 0.0, 0.0], [0.5, 0.005, 0.0]];
+/// assert_eq!(xyz_groups(&pts, 0.006), vec![vec![0, 2], vec![1, 3]]);
+/// ```
+pub fn xyz_groups(points: &[[f64; 3]], gap: f64) -> Vec<Vec<usize>> {
+    use std::collections::BTreeMap;
+    let n = points.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
+    if gap > 0.0 && gap.is_finite() {
+        // Cells of edge `gap`: linked points lie in the same or adjacent cells.
+        let cell = |p: &[f64; 3]| p.map(|v| (v / gap).floor() as i64);
+        let mut keyed: Vec<([i64; 3], usize)> = (0..n)
+            .filter(|&i| finite(&points[i]))
+            .map(|i| (cell(&points[i]), i))
+            .collect();
+        keyed.sort_unstable();
+        let mut cells: BTreeMap<[i64; 3], (usize, usize)> = BTreeMap::new();
+        let mut start = 0;
+        while start < keyed.len() {
+            let mut end = start;
+            while end < keyed.len() && keyed[end].0 == keyed[start].0 {
+                end += 1;
+            }
+            cells.insert(keyed[start].0, (start, end));
+            start = end;
+        }
+        let g2 = gap * gap;
+        let d2 = |a: &[f64; 3], b: &[f64; 3]| {
+            (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+        };
+        for (&c, &(a0, a1)) in &cells {
+            // The cell itself and the 13 neighbours after it in key order: each pair of
+            // adjacent cells once.
+            for dx in -1i64..=1 {
+                for dy in -1i64..=1 {
+                    for dz in -1i64..=1 {
+                        if (dx, dy, dz) < (0, 0, 0) {
+                            continue;
+                        }
+                        let o = [c[0] + dx, c[1] + dy, c[2] + dz];
+                        let Some(&(b0, b1)) = cells.get(&o) else {
+                            continue;
+                        };
+                        let same = (dx, dy, dz) == (0, 0, 0);
+                        for ia in a0..a1 {
+                            let (pa, i) = (&points[keyed[ia].1], keyed[ia].1);
+                            for ib in (if same { ia + 1 } else { b0 })..b1 {
+                                let j = keyed[ib].1;
+                                if d2(pa, &points[j]) <= g2 {
+                                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                                    if ri != rj {
+                                        // The smaller index is the root: roots are group minima.
+                                        let (lo, hi) = (ri.min(rj), ri.max(rj));
+                                        parent[hi] = lo;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut group_of = vec![usize::MAX; n];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        if group_of[r] == usize::MAX {
+            group_of[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[group_of[r]].push(i);
+    }
+    groups
 }
 
 /// Labels from the `hdbscan` crate (requires `n ≥ max(mcs, k)`, checked by the caller).
@@ -326,9 +486,11 @@ pub(crate) mod tests {
         f.iter().map(|p| [p[0], p[1], p[2]]).collect()
     }
 
+    /// The literal reading (one HDBSCAN over all points), with `algorithm`.
     fn with(algorithm: HdbscanAlgorithm) -> HdbscanConfig {
         HdbscanConfig {
             algorithm,
+            split_gap: 0.0,
             ..HdbscanConfig::default()
         }
     }
@@ -497,7 +659,119 @@ pub(crate) mod tests {
         assert_eq!(e.key, "min_samples");
         assert!(HdbscanConfig::default().validate().is_ok());
         let keys: Vec<&str> = PARAMS.iter().map(|p| p.key).collect();
-        assert_eq!(keys, ["min_cluster_size", "min_samples", "algorithm"]);
+        assert_eq!(
+            keys,
+            ["min_cluster_size", "min_samples", "algorithm", "split_gap"]
+        );
+        for bad in [-0.001, f64::NAN, f64::INFINITY] {
+            let c = HdbscanConfig {
+                split_gap: bad,
+                ..HdbscanConfig::default()
+            };
+            assert_eq!(c.validate().unwrap_err().key, "split_gap");
+        }
+    }
+
+    /// A square lattice patch of `side` × `side` points, `pitch` (m) apart, at `origin`
+    /// (features: xyz, normal +z·α).
+    fn patch(origin: [f64; 3], side: usize, pitch: f64) -> Vec<Feature> {
+        let mut f = Vec::new();
+        for i in 0..side {
+            for j in 0..side {
+                let (x, y) = (origin[0] + i as f64 * pitch, origin[1] + j as f64 * pitch);
+                f.push([x, y, origin[2], 0.0, 0.0, 0.1]);
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn xyz_groups_by_hand_and_against_brute_force() {
+        // Two 10 × 10 patches 1 cm apart (18 mm + 10 mm), a lone point, a NaN point.
+        let mut f = patch([0.0, 0.0, 1.0], 10, 0.002);
+        f.extend(patch([0.028, 0.0, 1.0], 10, 0.002));
+        let mut p = xyz(&f);
+        p.push([0.5, 0.5, 0.5]);
+        p.push([f64::NAN, 0.0, 0.0]);
+        let g = xyz_groups(&p, 0.006);
+        assert_eq!(g.len(), 4);
+        assert_eq!(g[0], (0..100).collect::<Vec<_>>());
+        assert_eq!(g[1], (100..200).collect::<Vec<_>>());
+        assert_eq!((g[2].clone(), g[3].clone()), (vec![200], vec![201]));
+        // At 1.1 cm the patches link.
+        assert_eq!(xyz_groups(&p, 0.011).len(), 3);
+        // Random points: the same partition as a brute-force flood fill.
+        let f = blobs(12, 3, 80, 40);
+        let p: Vec<[f64; 3]> = xyz(&f).iter().map(|q| q.map(|v| v * 0.2)).collect();
+        let gap = 0.01;
+        let g = xyz_groups(&p, gap);
+        let mut seen = vec![usize::MAX; p.len()];
+        let mut want: Vec<Vec<usize>> = Vec::new();
+        for s in 0..p.len() {
+            if seen[s] != usize::MAX {
+                continue;
+            }
+            let id = want.len();
+            let mut stack = vec![s];
+            seen[s] = id;
+            let mut members = Vec::new();
+            while let Some(a) = stack.pop() {
+                members.push(a);
+                for b in 0..p.len() {
+                    let d2: f64 = (0..3).map(|k| (p[a][k] - p[b][k]).powi(2)).sum();
+                    if seen[b] == usize::MAX && d2 <= gap * gap {
+                        seen[b] = id;
+                        stack.push(b);
+                    }
+                }
+            }
+            members.sort_unstable();
+            want.push(members);
+        }
+        assert_eq!(g, want);
+        assert!(g.len() > 3 && g.len() < p.len(), "{} groups", g.len());
+    }
+
+    /// The merge of issue 13 in miniature: two 12 × 12 patches of 3 mm pitch 1 cm apart and a
+    /// third 30 cm away. The pair's gap (1 cm) is less than twice the patches' core distance
+    /// (6.7 mm), so excess of mass prefers the pair, born when it parts from the third patch, to
+    /// its two halves: the literal reading gives one cluster for the two patches. Split at 6 mm,
+    /// they are two.
+    #[test]
+    fn split_gap_separates_patches_one_centimetre_apart() {
+        let mut f = patch([0.0, 0.0, 1.0], 12, 0.003);
+        f.extend(patch([0.043, 0.0, 1.0], 12, 0.003));
+        f.extend(patch([0.3, 0.0, 1.0], 12, 0.003));
+        let p = xyz(&f);
+        let literal = cluster(&f, &p, &with(HdbscanAlgorithm::Boruvka)).unwrap();
+        assert_eq!(
+            literal.labels[0], literal.labels[144],
+            "{:?}",
+            literal.labels
+        );
+        assert!(literal.labels[..288]
+            .iter()
+            .all(|&l| l == literal.labels[0]));
+        let split = cluster(&f, &p, &HdbscanConfig::default()).unwrap();
+        assert_eq!(split.n_clusters(), 3, "{:?}", split.labels);
+        assert!(split.labels[..144].iter().all(|&l| l == 0));
+        assert!(split.labels[144..288].iter().all(|&l| l == 1));
+        assert!(split.labels[288..].iter().all(|&l| l == 2));
+        // Centroids: x = 16.5 mm and 59.5 mm (the patches' centres).
+        assert!((split.centroids[0][0] - 0.0165).abs() < 1e-12);
+        assert!((split.centroids[1][0] - 0.0595).abs() < 1e-12);
+        // A piece below min_cluster_size becomes noise.
+        let l = split_at_gaps(
+            &[0; 13],
+            &xyz(&patch([0.0, 0.0, 1.0], 3, 0.002))
+                .into_iter()
+                .chain(xyz(&patch([0.1, 0.0, 1.0], 2, 0.002)))
+                .collect::<Vec<_>>(),
+            0.006,
+            5,
+        );
+        assert_eq!(l, [vec![0; 9], vec![-1; 4]].concat());
+        assert!(!l.is_empty());
     }
 
     #[test]

@@ -74,37 +74,73 @@ impl ClusterStage {
     }
 }
 
-impl Cue for ClusterStage {
-    fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
-        let cloud = ctx.inputs.cloud("cloud")?;
-        let snap = ctx.snapshot()?;
-        let t = snap.pose.translation.vector;
+impl ClusterStage {
+    /// Normals, features, clustering and centroids of `cloud` (P_obj) seen by a camera at
+    /// `pose`.
+    ///
+    /// When the cloud carries its camera-frame points (`camera_points`, one per point), the
+    /// normals and the clustering run on those with the camera at the origin, and the normals
+    /// and centroids are then mapped to the base frame by the pose: the pose's rounding cannot
+    /// change a neighbourhood, a merge or a label. Otherwise they run on the base-frame points.
+    pub fn cluster_cloud(
+        &self,
+        cloud: &PointCloud,
+        pose: &guider_core::vision::Pose,
+    ) -> Result<PointCloud, StageError> {
+        let t = pose.translation.vector;
         let mut out = PointCloud {
             points: cloud.points.clone(),
+            camera_points: cloud.camera_points.clone(),
             plane: cloud.plane,
             warnings: cloud.warnings.clone(),
             ..Default::default()
         };
         if cloud.points.is_empty() {
             out.warnings.push("no object points to cluster".into());
-            self.out = out;
-            return Ok(());
+            return Ok(out);
         }
-        let normals = estimate_normals(&cloud.points, [t.x, t.y, t.z], &self.normals)
+        let in_camera = cloud.camera_points.len() == cloud.points.len();
+        let (points, camera) = if in_camera {
+            (&cloud.camera_points, [0.0; 3])
+        } else {
+            (&cloud.points, [t.x, t.y, t.z])
+        };
+        let normals = estimate_normals(points, camera, &self.normals)
             .map_err(|e| StageError::msg(e.to_string()))?;
-        let f = features(&cloud.points, &normals, self.normals.alpha)
+        let f = features(points, &normals, self.normals.alpha)
             .map_err(|e| StageError::msg(e.to_string()))?;
-        let c = (self.run)(&f, &cloud.points).map_err(|e| StageError::msg(e.to_string()))?;
+        let c = (self.run)(&f, points).map_err(|e| StageError::msg(e.to_string()))?;
         if c.centroids.is_empty() {
             out.warnings.push(format!(
                 "clustering found no cluster among {} points",
                 cloud.points.len()
             ));
         }
-        out.normals = normals;
+        if in_camera {
+            let rotate = |n: [f64; 3]| {
+                let v = pose.rotation * nalgebra::Vector3::from(n);
+                [v.x, v.y, v.z]
+            };
+            out.normals = normals.into_iter().map(rotate).collect();
+            out.centroids = c
+                .centroids
+                .iter()
+                .map(|&p| guider_core::vision::transform(pose, p))
+                .collect();
+        } else {
+            out.normals = normals;
+            out.centroids = c.centroids;
+        }
         out.labels = c.labels;
-        out.centroids = c.centroids;
-        self.out = out;
+        Ok(out)
+    }
+}
+
+impl Cue for ClusterStage {
+    fn evaluate(&mut self, ctx: &TickContext<'_>) -> Result<(), StageError> {
+        let cloud = ctx.inputs.cloud("cloud")?;
+        let pose = &ctx.snapshot()?.pose;
+        self.out = self.cluster_cloud(cloud, pose)?;
         Ok(())
     }
     fn evidence(&self) -> Output<'_> {

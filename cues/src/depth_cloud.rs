@@ -5,7 +5,9 @@
 //! For each pixel (u, v) with a depth reading z, `X = (u − c_x) z / f_x`, `Y = (v − c_y) z / f_y`,
 //! `Z = z` (u, v the integer pixel coordinates, as OpenCV and Open3D use them), kept when
 //! `Z_min ≤ Z ≤ Z_max`, then mapped to the base frame by the snapshot's camera pose. Each point
-//! remembers its pixel so later stages can project back to the image.
+//! remembers its pixel so later stages can project back to the image, and its camera-frame
+//! coordinates (`camera_points`), on which the plane removal and the clustering work so that
+//! their results do not depend on the pose's last bits.
 
 use guider_core::perception::PointCloud;
 use guider_core::vision::{transform, DepthImage, Intrinsics, Pose};
@@ -58,9 +60,9 @@ pub fn depth_cloud(
             if !(z >= cfg.z_min && z <= cfg.z_max) {
                 continue;
             }
-            cloud
-                .points
-                .push(transform(pose, k.reproject(u as f64, v as f64, z)));
+            let c = k.reproject(u as f64, v as f64, z);
+            cloud.points.push(transform(pose, c));
+            cloud.camera_points.push(c);
             cloud.pixels.push(v * depth.width + u);
         }
     }
@@ -130,6 +132,8 @@ mod tests {
         };
         let c = depth_cloud(&depth, &k, &Pose::identity(), &DepthCloudConfig::default());
         assert_eq!(c.pixels, vec![0, 3, 5]);
+        // Identity pose: the camera-frame points are the base-frame points.
+        assert_eq!(c.camera_points, c.points);
         // Pixel (0, 0) at 1 m: X = (0 − 1)·1/100 = −0.01, Y = −0.01.
         assert_eq!(c.points[0], [-0.01, -0.01, 1.0]);
         // Pixel (2, 1) at 1 m: X = 0.01, Y = 0.

@@ -12,6 +12,7 @@ const STAGE_PARAMS: &[ParamSpec] = &[
     PARAMS[0],
     PARAMS[1],
     PARAMS[2],
+    PARAMS[3],
 ];
 
 fn build(t: &toml::Table) -> Result<guider_core::Stage, guider_core::ParamError> {

@@ -79,6 +79,21 @@ pub struct PlaneRansacConfig {
     pub score_subset: usize,
     /// Seed of the `ChaCha8Rng` that draws the samples and the scoring subset; 1; default 0.
     pub seed: u64,
+    /// Frame of the voxel grid, the fit and the cut (the paper does not say): `"camera"`
+    /// (default: the camera's optical frame, where the pose does not enter, so a pose that
+    /// differs in its last bits changes no voxel, sample or cut) or `"base"` (the base frame,
+    /// the grid anchored at its origin); -; default "camera".
+    pub frame: PlaneFrame,
+}
+
+/// The frame in which the plane removal (and, downstream, the clustering) works.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaneFrame {
+    /// The camera's optical frame: the reprojected depth points before the pose is applied.
+    Camera,
+    /// The base frame: the points after the pose is applied.
+    Base,
 }
 
 impl Default for PlaneRansacConfig {
@@ -92,6 +107,7 @@ impl Default for PlaneRansacConfig {
             drop_below: 0.005,
             score_subset: 0,
             seed: 0,
+            frame: PlaneFrame::Camera,
         }
     }
 }
@@ -186,6 +202,14 @@ pub const PARAMS: &[ParamSpec] = &[
         default: "0",
         range: "[0, 2^63)",
         doc: "seed of the ChaCha8 RNG that draws the samples",
+    },
+    ParamSpec {
+        key: "frame",
+        symbol: "-",
+        unit: "-",
+        default: "\"camera\"",
+        range: "\"camera\" | \"base\"",
+        doc: "frame of the voxel grid, fit and cut: camera (the pose cannot change them) or base",
     },
 ];
 
@@ -392,40 +416,62 @@ pub fn ransac_plane(
     };
     let m = scored.len() as f64;
     let thr = cfg.distance_threshold;
+    let soa = Soa::new(&scored);
 
+    // Hypotheses are drawn in batches: the samples in sequence (the RNG and `perm` advance as
+    // in a one-by-one loop), the fits and inlier counts in parallel, then the batch is walked in
+    // order with the sequential rules (early stop, keep the better). A count is abandoned once
+    // it cannot reach the best count known when the batch started, a lower bound of the best at
+    // its turn; the RMSE is summed only for a count that reaches the best. The result is that of
+    // the one-by-one loop, bit for bit.
+    const BATCH: usize = 64;
     let mut best: Option<(Plane, Score)> = None;
     let mut break_iteration = usize::MAX;
     let mut evaluated = 0usize;
     let mut iterations = 0usize;
     let mut degenerate = 0usize;
-    let mut sample = Vec::with_capacity(r);
-    for _ in 0..cfg.max_iterations {
-        if evaluated > break_iteration {
-            break;
+    let mut drawn = 0usize;
+    let mut samples: Vec<[f64; 3]> = Vec::with_capacity(BATCH * r);
+    'outer: while drawn < cfg.max_iterations {
+        let b = BATCH.min(cfg.max_iterations - drawn);
+        samples.clear();
+        for _ in 0..b {
+            partial_shuffle(&mut perm, r, &mut rng);
+            samples.extend(perm[..r].iter().map(|&i| cloud[i]));
         }
-        iterations += 1;
-        partial_shuffle(&mut perm, r, &mut rng);
-        sample.clear();
-        sample.extend(perm[..r].iter().map(|&i| cloud[i]));
-        let Some(hyp) = least_squares_plane(&sample) else {
-            degenerate += 1;
-            continue;
-        };
-        let score = score(&scored, &hyp, thr);
-        let better = match &best {
-            None => score.inliers > 0,
-            Some((_, b)) => {
-                score.inliers > b.inliers || (score.inliers == b.inliers && score.rmse < b.rmse)
+        drawn += b;
+        let floor = best.as_ref().map_or(1, |(_, s)| s.inliers);
+        let hyps: Vec<Option<(Plane, Option<usize>)>> = samples
+            .par_chunks(r)
+            .map(|sample| {
+                least_squares_plane(sample).map(|h| (h, soa.count_at_least(&h, thr, floor)))
+            })
+            .collect();
+        for hyp in hyps {
+            if evaluated > break_iteration {
+                break 'outer;
             }
-        };
-        if better {
-            let w = score.inliers as f64 / m;
-            let k = early_stop_bound(w, r, cfg.confidence);
-            // Saturating cast, as Open3D truncates min(k, max_iterations) to an integer.
-            break_iteration = k.min(cfg.max_iterations as f64) as usize;
-            best = Some((hyp, score));
+            iterations += 1;
+            let Some((hyp, count)) = hyp else {
+                degenerate += 1;
+                continue;
+            };
+            let better = match (count, &best) {
+                (None, _) => false,
+                (Some(c), None) => c > 0,
+                (Some(c), Some((_, b))) if c < b.inliers => false,
+                (Some(c), Some((_, b))) => c > b.inliers || score(&scored, &hyp, thr).rmse < b.rmse,
+            };
+            if better {
+                let score = score(&scored, &hyp, thr);
+                let w = score.inliers as f64 / m;
+                let k = early_stop_bound(w, r, cfg.confidence);
+                // Saturating cast, as Open3D truncates min(k, max_iterations) to an integer.
+                break_iteration = k.min(cfg.max_iterations as f64) as usize;
+                best = Some((hyp, score));
+            }
+            evaluated += 1;
         }
-        evaluated += 1;
     }
     let Some((hyp, _)) = best else {
         return Err(PlaneError::NoPlane {
@@ -470,6 +516,53 @@ fn prepare_cloud(points: &[[f64; 3]], voxel: f64) -> Vec<[f64; 3]> {
         crate::voxel_grid::voxel_downsample(&finite, voxel)
     } else {
         finite
+    }
+}
+
+/// The scored points as three coordinate arrays, for the inlier counts.
+struct Soa {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// Points per block of an inlier count, between the checks whether the count can still reach
+/// the floor.
+const COUNT_BLOCK: usize = 1024;
+
+impl Soa {
+    fn new(points: &[[f64; 3]]) -> Self {
+        Self {
+            x: points.iter().map(|p| p[0]).collect(),
+            y: points.iter().map(|p| p[1]).collect(),
+            z: points.iter().map(|p| p[2]).collect(),
+        }
+    }
+
+    /// The number of points with |n·p + d| < `thr` (the distance evaluated exactly as
+    /// [`Plane::signed_distance`], so the same points count as in [`score`]), or `None` as soon
+    /// as it cannot reach `floor`.
+    fn count_at_least(&self, plane: &Plane, thr: f64, floor: usize) -> Option<usize> {
+        let [a, b, c] = plane.normal;
+        let d = plane.offset;
+        let n = self.x.len();
+        let mut count = 0usize;
+        let mut at = 0usize;
+        while at < n {
+            let end = (at + COUNT_BLOCK).min(n);
+            let (xs, ys, zs) = (&self.x[at..end], &self.y[at..end], &self.z[at..end]);
+            count += xs
+                .iter()
+                .zip(ys)
+                .zip(zs)
+                .map(|((&x, &y), &z)| ((a * x + b * y + c * z + d).abs() < thr) as usize)
+                .sum::<usize>();
+            at = end;
+            if count + (n - at) < floor {
+                return None;
+            }
+        }
+        Some(count)
     }
 }
 
@@ -577,6 +670,63 @@ fn least_squares_plane(points: &[[f64; 3]]) -> Option<Plane> {
     Some(Plane { normal, offset })
 }
 
+/// The plane stage's work on one cloud: P_obj and the plane, both in the base frame.
+///
+/// With `frame = "camera"` (and the cloud's `camera_points` present) the grid, the fit and the
+/// cut run on the camera-frame points with the camera at the origin; P_obj keeps its camera-frame
+/// points and gets base-frame ones by the pose, and the plane is mapped to the base frame
+/// (n_b = R n_c, d_b = d_c − n_b·t). A cloud without camera-frame points is worked on in the base
+/// frame, with a warning.
+pub fn remove_plane_stage(
+    cloud: &guider_core::perception::PointCloud,
+    pose: &guider_core::vision::Pose,
+    cfg: &PlaneRansacConfig,
+) -> guider_core::perception::PointCloud {
+    let t = pose.translation.vector;
+    let mut out = guider_core::perception::PointCloud {
+        warnings: cloud.warnings.clone(),
+        ..Default::default()
+    };
+    let in_camera =
+        cfg.frame == PlaneFrame::Camera && cloud.camera_points.len() == cloud.points.len();
+    if cfg.frame == PlaneFrame::Camera && !in_camera {
+        out.warnings.push(
+            "plane removal: the cloud has no camera-frame points; working in the base frame".into(),
+        );
+    }
+    let (input, camera) = if in_camera {
+        (&cloud.camera_points, [0.0; 3])
+    } else {
+        (&cloud.points, [t.x, t.y, t.z])
+    };
+    match segment_objects(input, camera, cfg) {
+        Ok(seg) => {
+            let mut plane = seg.fit.plane;
+            if in_camera {
+                let n = pose.rotation * Vector3::from(plane.normal);
+                plane = Plane {
+                    normal: [n.x, n.y, n.z],
+                    offset: plane.offset - n.dot(&t),
+                };
+                out.points = seg
+                    .objects
+                    .iter()
+                    .map(|&p| guider_core::vision::transform(pose, p))
+                    .collect();
+                out.camera_points = seg.objects;
+            } else {
+                out.points = seg.objects;
+            }
+            out.plane = Some(guider_core::perception::PlaneInfo {
+                normal: plane.normal,
+                offset: plane.offset,
+            });
+        }
+        Err(e) => out.warnings.push(format!("plane removal: {e}")),
+    }
+    out
+}
+
 /// `perc.plane_removal`: the snapshot cloud without its dominant plane (P_obj), and the plane.
 struct PlaneRemovalStage {
     cfg: PlaneRansacConfig,
@@ -589,23 +739,8 @@ impl guider_core::Cue for PlaneRemovalStage {
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         let cloud = ctx.inputs.cloud("cloud")?;
-        let snap = ctx.snapshot()?;
-        let t = snap.pose.translation.vector;
-        let mut out = guider_core::perception::PointCloud {
-            warnings: cloud.warnings.clone(),
-            ..Default::default()
-        };
-        match segment_objects(&cloud.points, [t.x, t.y, t.z], &self.cfg) {
-            Ok(seg) => {
-                out.plane = Some(guider_core::perception::PlaneInfo {
-                    normal: seg.fit.plane.normal,
-                    offset: seg.fit.plane.offset,
-                });
-                out.points = seg.objects;
-            }
-            Err(e) => out.warnings.push(format!("plane removal: {e}")),
-        }
-        self.out = out;
+        let pose = &ctx.snapshot()?.pose;
+        self.out = remove_plane_stage(cloud, pose, &self.cfg);
         Ok(())
     }
     fn evidence(&self) -> guider_core::Output<'_> {
@@ -844,6 +979,85 @@ mod tests {
         assert!(fit.plane.signed_distance(to_world([0.0; 3])).abs() < 0.002);
         // The inlier count is over the whole cloud, not the subset.
         assert!(fit.inliers > 1500);
+    }
+
+    /// The stage's cloud of `scene()` seen by a camera at `pose`: the scene's points are taken as
+    /// camera-frame points (a camera at `sc.camera` looking along −z would see them so; here only
+    /// the pose's effect matters).
+    fn stage_cloud(
+        sc: &Scene,
+        pose: &guider_core::vision::Pose,
+    ) -> guider_core::perception::PointCloud {
+        let cam: Vec<[f64; 3]> = sc.points.iter().map(|p| sub3(*p, sc.camera)).collect();
+        guider_core::perception::PointCloud {
+            points: cam
+                .iter()
+                .map(|&p| guider_core::vision::transform(pose, p))
+                .collect(),
+            camera_points: cam,
+            ..Default::default()
+        }
+    }
+
+    fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+    }
+
+    fn test_pose(dt: f64, dr: f64) -> guider_core::vision::Pose {
+        let mut p = guider_core::vision::Pose::new(
+            Vector3::new(0.3, -0.2, 1.4),
+            Vector3::new(2.2, 0.3, -0.4),
+        );
+        p.translation.vector += Vector3::new(dt, dt, -dt);
+        p.rotation = nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(dr, -dr, 0.5 * dr))
+            * p.rotation;
+        p
+    }
+
+    /// In the camera frame the pose enters only at the end: a pose 1e-9 off gives the same
+    /// object points bit for bit in the camera frame, base-frame points and plane within 1e-8.
+    #[test]
+    fn camera_frame_removal_does_not_depend_on_the_pose_bits() {
+        let sc = scene();
+        let cfg = PlaneRansacConfig::default();
+        let (p0, p1) = (test_pose(0.0, 0.0), test_pose(1e-9, 1e-9));
+        let a = remove_plane_stage(&stage_cloud(&sc, &p0), &p0, &cfg);
+        let b = remove_plane_stage(&stage_cloud(&sc, &p1), &p1, &cfg);
+        assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+        assert!(!a.camera_points.is_empty());
+        assert_eq!(a.camera_points, b.camera_points);
+        assert_eq!(a.points.len(), a.camera_points.len());
+        for (x, y) in a.points.iter().zip(&b.points) {
+            assert!((0..3).all(|k| (x[k] - y[k]).abs() < 1e-8));
+        }
+        let (pa, pb) = (a.plane.unwrap(), b.plane.unwrap());
+        assert!((0..3).all(|k| (pa.normal[k] - pb.normal[k]).abs() < 1e-8));
+        assert!((pa.offset - pb.offset).abs() < 1e-8);
+        // The base-frame plane is the camera-frame plane moved by the pose: every object point,
+        // in the base frame, lies more than drop_below above it.
+        for p in &a.points {
+            let d = pa.normal.iter().zip(p).map(|(n, x)| n * x).sum::<f64>() + pa.offset;
+            assert!(d > 0.005 - 1e-9, "{d}");
+        }
+        // The camera (the pose's translation) is on the positive side.
+        let t = p0.translation.vector;
+        assert!(pa.normal[0] * t.x + pa.normal[1] * t.y + pa.normal[2] * t.z + pa.offset > 0.7);
+        // The base-frame reading fits the same table (a different grid, so not the same bits).
+        let base = PlaneRansacConfig {
+            frame: PlaneFrame::Base,
+            ..cfg.clone()
+        };
+        let c = remove_plane_stage(&stage_cloud(&sc, &p0), &p0, &base);
+        assert!(c.camera_points.is_empty());
+        let pc = c.plane.unwrap();
+        assert!(angle_deg(pa.normal, pc.normal) < 0.5);
+        assert!((pa.offset - pc.offset).abs() < 0.002);
+        // A cloud without camera-frame points falls back to the base frame, with a warning.
+        let mut bare = stage_cloud(&sc, &p0);
+        bare.camera_points.clear();
+        let d = remove_plane_stage(&bare, &p0, &cfg);
+        assert_eq!(d.points, c.points);
+        assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
     }
 
     #[test]

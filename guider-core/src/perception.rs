@@ -40,6 +40,11 @@ pub struct PlaneInfo {
 pub struct PointCloud {
     /// Points (m, base frame).
     pub points: Vec<[f64; 3]>,
+    /// Per point, the same point in the camera's optical frame (m), as computed before the pose
+    /// was applied; empty when not kept. The plane removal and the clustering work on these, so
+    /// that the pose, which enters only through the final transform to the base frame, cannot
+    /// change any of their discrete decisions (voxel cells, RANSAC samples, neighbours, merges).
+    pub camera_points: Vec<[f64; 3]>,
     /// Per point, the index `v · width + u` of a source pixel in the snapshot (for projection
     /// back to the image); empty when the cloud has no pixel origin.
     pub pixels: Vec<u32>,

@@ -13,6 +13,7 @@ mod nav_eager;
 mod nav_props;
 mod onnx;
 mod perceive;
+mod pose_stability;
 mod recording;
 mod registry;
 mod scheduler;
