@@ -19,7 +19,9 @@
 //!
 //! Run with `cargo bench --bench perceive` (and `RAYON_NUM_THREADS=1 cargo bench --bench
 //! perceive` for the single-thread figure); `PERCEIVE_SCENES=0` skips the varied scenes,
-//! `PERCEIVE_CONFIG=path.toml` runs another config. See `docs/performance.md` for the numbers.
+//! `PERCEIVE_CONFIG=path.toml` runs another config, `PERCEIVE_DUMP=DIR` writes each varied
+//! scene's `rgb.png`, `depth.png`, `camera.yaml` and `pose.json` to `DIR/scene_<seed>/`. See
+//! `docs/performance.md` for the numbers.
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -55,6 +57,17 @@ fn snapshot(scene: &Scene, cam: &Camera) -> Arc<Snapshot> {
         intrinsics: cam.intrinsics.clone(),
         pose: cam.pose,
     })
+}
+
+/// Writes a snapshot as the files `guider perceive` reads (`PERCEIVE_DUMP`, to time the whole
+/// command on the same scenes).
+fn dump(dir: &std::path::Path, snap: &Snapshot) {
+    std::fs::create_dir_all(dir).expect("dump folder");
+    guider::io_vision::save_rgb_png(&dir.join("rgb.png"), &snap.rgb).expect("rgb");
+    guider::io_vision::save_depth_png(&dir.join("depth.png"), &snap.depth).expect("depth");
+    guider::io_vision::save_camera_info(&dir.join("camera.yaml"), &snap.intrinsics, "d435i")
+        .expect("camera");
+    guider::io_vision::save_pose_json(&dir.join("pose.json"), &snap.pose).expect("pose");
 }
 
 fn objects(p: &guider_core::Pipeline) -> usize {
@@ -138,6 +151,12 @@ fn bench(c: &mut Criterion) {
         for seed in 1000..1000 + n_scenes {
             let t = tabletop::tabletop(seed);
             let snap = snapshot(&t.scene, &t.camera);
+            if let Some(dir) = std::env::var_os("PERCEIVE_DUMP") {
+                dump(
+                    &std::path::Path::new(&dir).join(format!("scene_{seed}")),
+                    &snap,
+                );
+            }
             let mut three: Vec<_> = (0..3).map(|_| timed_run(&snap)).collect();
             three.sort_by(|a, b| a.0.total_cmp(&b.0));
             let mid = three.swap_remove(1);

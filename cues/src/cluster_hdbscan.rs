@@ -44,9 +44,10 @@ pub struct HdbscanConfig {
     pub algorithm: HdbscanAlgorithm,
     /// Gap that splits a cluster (not in the paper): a cluster whose own points fall into pieces
     /// more than `split_gap` apart in xyz (single linkage) is split into those pieces, pieces of
-    /// fewer than `min_cluster_size` points becoming noise; m; default 0.006 (three 2 mm
-    /// voxels); range [0, inf), 0 = HDBSCAN's clusters as they are (the paper's literal
-    /// reading).
+    /// fewer than `min_cluster_size` points becoming noise; m; default 0 (= HDBSCAN's clusters
+    /// as they are, the paper's literal reading: a split also cuts a compound object whose parts
+    /// are apart as seen, the five-object scene's drill); range [0, inf), e.g. 0.006 (three 2 mm
+    /// voxels).
     pub split_gap: f64,
 }
 
@@ -56,7 +57,7 @@ impl Default for HdbscanConfig {
             min_cluster_size: 15,
             min_samples: None,
             algorithm: HdbscanAlgorithm::Boruvka,
-            split_gap: 0.006,
+            split_gap: 0.0,
         }
     }
 }
@@ -91,7 +92,7 @@ pub const PARAMS: &[ParamSpec] = &[
         key: "split_gap",
         symbol: "-",
         unit: "m",
-        default: "0.006",
+        default: "0.0",
         range: "[0, inf), 0 = off",
         doc: "a cluster whose points fall into pieces more than this apart (xyz) is split into them",
     },
@@ -752,7 +753,11 @@ pub(crate) mod tests {
         assert!(literal.labels[..288]
             .iter()
             .all(|&l| l == literal.labels[0]));
-        let split = cluster(&f, &p, &HdbscanConfig::default()).unwrap();
+        let cfg = HdbscanConfig {
+            split_gap: 0.006,
+            ..HdbscanConfig::default()
+        };
+        let split = cluster(&f, &p, &cfg).unwrap();
         assert_eq!(split.n_clusters(), 3, "{:?}", split.labels);
         assert!(split.labels[..144].iter().all(|&l| l == 0));
         assert!(split.labels[144..288].iter().all(|&l| l == 1));

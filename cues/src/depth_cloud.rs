@@ -51,22 +51,51 @@ pub fn depth_cloud(
     pose: &Pose,
     cfg: &DepthCloudConfig,
 ) -> PointCloud {
-    let mut cloud = PointCloud::default();
-    for v in 0..depth.height {
+    use rayon::prelude::*;
+    // Rows in parallel into their slices of the output (counted first, so that nothing is
+    // allocated twice), each row's points in pixel order: the same cloud as one pass over the
+    // image.
+    let keep = |u: u32, v: u32| {
+        depth
+            .metres(u, v)
+            .filter(|&z| z >= cfg.z_min && z <= cfg.z_max)
+    };
+    let counts: Vec<usize> = (0..depth.height)
+        .into_par_iter()
+        .map(|v| (0..depth.width).filter(|&u| keep(u, v).is_some()).count())
+        .collect();
+    let n: usize = counts.iter().sum();
+    let mut points = vec![[0.0; 3]; n];
+    let mut camera_points = vec![[0.0; 3]; n];
+    let mut pixels = vec![0u32; n];
+    let mut rows = Vec::with_capacity(counts.len());
+    let (mut p, mut c, mut px) = (&mut points[..], &mut camera_points[..], &mut pixels[..]);
+    for (v, &m) in counts.iter().enumerate() {
+        let (p0, p1) = std::mem::take(&mut p).split_at_mut(m);
+        let (c0, c1) = std::mem::take(&mut c).split_at_mut(m);
+        let (x0, x1) = std::mem::take(&mut px).split_at_mut(m);
+        rows.push((v as u32, p0, c0, x0));
+        (p, c, px) = (p1, c1, x1);
+    }
+    rows.into_par_iter().for_each(|(v, p, c, px)| {
+        let mut i = 0;
         for u in 0..depth.width {
-            let Some(z) = depth.metres(u, v) else {
+            let Some(z) = keep(u, v) else {
                 continue;
             };
-            if !(z >= cfg.z_min && z <= cfg.z_max) {
-                continue;
-            }
-            let c = k.reproject(u as f64, v as f64, z);
-            cloud.points.push(transform(pose, c));
-            cloud.camera_points.push(c);
-            cloud.pixels.push(v * depth.width + u);
+            let cam = k.reproject(u as f64, v as f64, z);
+            p[i] = transform(pose, cam);
+            c[i] = cam;
+            px[i] = v * depth.width + u;
+            i += 1;
         }
+    });
+    PointCloud {
+        points,
+        camera_points,
+        pixels,
+        ..Default::default()
     }
-    cloud
 }
 
 struct DepthCloudStage {

@@ -507,16 +507,15 @@ pub fn ransac_plane(
 
 /// Finite points, down-sampled when `voxel > 0`.
 fn prepare_cloud(points: &[[f64; 3]], voxel: f64) -> Vec<[f64; 3]> {
-    let finite: Vec<[f64; 3]> = points
+    if voxel > 0.0 {
+        // The voxel grid skips non-finite points itself.
+        return crate::voxel_grid::voxel_downsample(points, voxel);
+    }
+    points
         .iter()
         .copied()
         .filter(|p| p.iter().all(|v| v.is_finite()))
-        .collect();
-    if voxel > 0.0 {
-        crate::voxel_grid::voxel_downsample(&finite, voxel)
-    } else {
-        finite
-    }
+        .collect()
 }
 
 /// The scored points as three coordinate arrays, for the inlier counts.

@@ -234,9 +234,29 @@ fn radix_sort(mut v: Vec<(u64, u32)>, key_bits: u32) -> Vec<(u64, u32)> {
 /// positive finite number gives an empty cloud (config validation rejects such a leaf; use
 /// [`Voxels::new`] to get the error instead).
 pub fn voxel_downsample(points: &[[f64; 3]], leaf: f64) -> Vec<[f64; 3]> {
-    Voxels::new(points, leaf)
-        .map(|v| v.points)
-        .unwrap_or_default()
+    if !(leaf > 0.0 && leaf.is_finite()) {
+        return Vec::new();
+    }
+    // The means of `Voxels::new`, summed in the same (key, index) order, without the members.
+    let keyed = sorted_keys(points, leaf);
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < keyed.len() {
+        let key = keyed[start].0;
+        let mut end = start;
+        let mut sum = [0.0f64; 3];
+        while end < keyed.len() && keyed[end].0 == key {
+            let p = points[keyed[end].1];
+            sum[0] += p[0];
+            sum[1] += p[1];
+            sum[2] += p[2];
+            end += 1;
+        }
+        let n = (end - start) as f64;
+        out.push([sum[0] / n, sum[1] / n, sum[2] / n]);
+        start = end;
+    }
+    out
 }
 
 #[cfg(test)]

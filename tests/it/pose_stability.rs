@@ -212,9 +212,10 @@ fn cluster_of_each_object(t: &Tabletop, c: &PointCloud) -> Vec<(Option<i32>, boo
 
 /// Issue 13: a sphere, a can and a box a few centimetres apart came out as one cluster. Each
 /// must be the majority of a cluster of its own, at 1, 1.5 and 2 cm gaps, alone or beside two
-/// other objects, with and without flying pixels. (On these renderings the literal reading,
-/// `split_gap = 0`, passes too; the merge itself is reproduced in miniature by the unit test
-/// `split_gap_separates_patches_one_centimetre_apart`.)
+/// other objects, with and without flying pixels. (The merge did not occur on these renderings
+/// with the default, literal reading; the mechanism is reproduced in miniature by the unit test
+/// `split_gap_separates_patches_one_centimetre_apart`, and `split_gap` is the reading that
+/// rules it out.)
 #[test]
 fn a_sphere_a_can_and_a_box_1_to_2_cm_apart_are_three_clusters() {
     for gap in [0.01, 0.015, 0.02] {
