@@ -1059,6 +1059,92 @@ mod tests {
         assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
     }
 
+    /// The one-by-one loop the batched one replaces (each hypothesis drawn, fitted and fully
+    /// scored in turn), for the equivalence test.
+    fn reference_ransac(cloud: &[[f64; 3]], cfg: &PlaneRansacConfig) -> (Plane, usize, usize) {
+        let n = cloud.len();
+        let r = cfg.ransac_n;
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let mut perm: Vec<usize> = (0..n).collect();
+        let scored: Vec<[f64; 3]> = if cfg.score_subset > 0 && cfg.score_subset < n {
+            partial_shuffle(&mut perm, cfg.score_subset, &mut rng);
+            let mut idx = perm[..cfg.score_subset].to_vec();
+            idx.sort_unstable();
+            idx.into_iter().map(|i| cloud[i]).collect()
+        } else {
+            cloud.to_vec()
+        };
+        let m = scored.len() as f64;
+        let mut best: Option<(Plane, Score)> = None;
+        let (mut brk, mut evaluated, mut iterations) = (usize::MAX, 0usize, 0usize);
+        for _ in 0..cfg.max_iterations {
+            if evaluated > brk {
+                break;
+            }
+            iterations += 1;
+            partial_shuffle(&mut perm, r, &mut rng);
+            let sample: Vec<[f64; 3]> = perm[..r].iter().map(|&i| cloud[i]).collect();
+            let Some(hyp) = least_squares_plane(&sample) else {
+                continue;
+            };
+            let sc = score(&scored, &hyp, cfg.distance_threshold);
+            let better = match &best {
+                None => sc.inliers > 0,
+                Some((_, b)) => {
+                    sc.inliers > b.inliers || (sc.inliers == b.inliers && sc.rmse < b.rmse)
+                }
+            };
+            if better {
+                let k = early_stop_bound(sc.inliers as f64 / m, r, cfg.confidence);
+                brk = k.min(cfg.max_iterations as f64) as usize;
+                best = Some((hyp, sc));
+            }
+            evaluated += 1;
+        }
+        let (hyp, sc) = best.unwrap();
+        (hyp, sc.inliers, iterations)
+    }
+
+    /// The batched loop (parallel fits, count-first scoring abandoned below the best) picks the
+    /// same hypothesis after the same number of draws as the one-by-one loop, on every setting.
+    #[test]
+    fn batched_ransac_equals_the_one_by_one_loop() {
+        let sc = scene();
+        let cloud = prepare_cloud(&sc.points, 0.002);
+        for (subset, iters, seed, n) in [
+            (0, 2000, 0, 16),
+            (1500, 2000, 3, 16),
+            (0, 130, 5, 3),
+            (4000, 700, 9, 5),
+        ] {
+            let cfg = PlaneRansacConfig {
+                score_subset: subset,
+                max_iterations: iters,
+                seed,
+                ransac_n: n,
+                voxel: 0.0,
+                ..Default::default()
+            };
+            let (hyp, _, iterations) = reference_ransac(&cloud, &cfg);
+            let fit = ransac_plane(&cloud, sc.camera, &cfg).unwrap();
+            assert_eq!(fit.iterations, iterations, "{cfg:?}");
+            // The refit from the same hypothesis: the same inliers, the same plane bits.
+            let inliers: Vec<[f64; 3]> = cloud
+                .iter()
+                .copied()
+                .filter(|p| hyp.signed_distance(*p).abs() < cfg.distance_threshold)
+                .collect();
+            let mut want = least_squares_plane(&inliers).unwrap();
+            if want.signed_distance(sc.camera) < 0.0 {
+                want = Plane {
+                    normal: want.normal.map(|v| -v),
+                    offset: -want.offset,
+                };
+            }
+            assert_eq!(fit.plane, want, "{cfg:?}");
+        }
+    }
+
     #[test]
     fn early_stop_bound_by_hand() {
         // 0.9^16 = 0.185302; ln(1 − 0.185302) = −0.204938; ln(1e-4) = −9.210340;
