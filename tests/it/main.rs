@@ -15,6 +15,7 @@ mod onnx;
 mod perceive;
 mod perceive_faults;
 mod perception_bench;
+mod pose_stability;
 mod recording;
 mod registry;
 mod scheduler;
