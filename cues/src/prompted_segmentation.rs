@@ -69,6 +69,24 @@ pub struct PromptedSegmentationConfig {
     pub seed_radius: u32,
     /// Where a cluster's prompt lies ([`PromptAt`], docs/paper-notes.md); default `"member"`.
     pub prompt: PromptAt,
+    /// Which member replaces a centroid off its cluster when `prompt = "member"`
+    /// ([`MemberAt`], docs/paper-notes.md); default `"surface"`.
+    pub member: MemberAt,
+}
+
+/// Which cluster member replaces a prompt off its cluster (the `member` key of
+/// `perc.prompted_segmentation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MemberAt {
+    /// The member nearest the centroid, among the members whose pixels lie on the cluster's main
+    /// surface: the depth-continuous region (the growth criterion of the masks) that holds the
+    /// most of the cluster's member pixels ([`surface_prompts`]). For a ring or a mug seen from
+    /// above, the member nearest the centroid is the innermost edge point, often a flying pixel
+    /// whose region is that one pixel; the main surface is the ring itself.
+    Surface,
+    /// The member nearest the centroid ([`nearest_members`]).
+    Nearest,
 }
 
 /// Where a cluster's prompt lies (the `prompt` key of both prompted cues).
@@ -115,6 +133,7 @@ impl Default for PromptedSegmentationConfig {
             plane_tol: 0.005,
             seed_radius: 2,
             prompt: PromptAt::Member,
+            member: MemberAt::Surface,
         }
     }
 }
@@ -249,6 +268,14 @@ pub const PARAMS: &[ParamSpec] = &[
         doc: "search radius for a seed with depth when the prompt pixel has none",
     },
     PROMPT_PARAM,
+    ParamSpec {
+        key: "member",
+        symbol: "-",
+        unit: "-",
+        default: "\"surface\"",
+        range: "\"surface\" | \"nearest\"",
+        doc: "which member replaces a centroid off its cluster (prompt = member): the member nearest the centroid on the depth-continuous surface holding most of the cluster's member pixels (surface), or the member nearest the centroid (nearest)",
+    },
 ];
 
 /// The support plane `n·p + d = 0` in the camera optical frame, unit normal pointing toward the
@@ -386,7 +413,34 @@ struct Grower<'a> {
     cfg: &'a PromptedSegmentationConfig,
 }
 
-impl Grower<'_> {
+impl<'a> Grower<'a> {
+    fn new(
+        depth: &DepthImage,
+        rgb: Option<&'a RgbImage>,
+        intrinsics: &Intrinsics,
+        plane: Option<&SupportPlane>,
+        cfg: &'a PromptedSegmentationConfig,
+    ) -> Self {
+        let (w, h) = (depth.width as usize, depth.height as usize);
+        let z: Vec<f64> = depth.mm.iter().map(|&d| d as f64 / 1000.0).collect();
+        let on_plane = plane.map(|pl| {
+            (0..w * h)
+                .map(|i| {
+                    let p = intrinsics.reproject((i % w) as f64, (i / w) as f64, z[i]);
+                    z[i] > 0.0 && pl.distance(p) <= cfg.plane_tol
+                })
+                .collect()
+        });
+        Grower {
+            w,
+            h,
+            z,
+            rgb: rgb.map(|c| c.data.as_slice()),
+            on_plane,
+            cfg,
+        }
+    }
+
     fn joins(&self, p: usize, q: usize) -> bool {
         let (zp, zq) = (self.z[p], self.z[q]);
         if zq <= 0.0 {
@@ -558,23 +612,7 @@ pub fn segment(
             other: (intrinsics.width, intrinsics.height),
         });
     }
-    let z: Vec<f64> = depth.mm.iter().map(|&d| d as f64 / 1000.0).collect();
-    let on_plane = plane.map(|pl| {
-        (0..n)
-            .map(|i| {
-                let p = intrinsics.reproject((i % w) as f64, (i / w) as f64, z[i]);
-                z[i] > 0.0 && pl.distance(p) <= cfg.plane_tol
-            })
-            .collect()
-    });
-    let g = Grower {
-        w,
-        h,
-        z,
-        rgb: rgb.map(|c| c.data.as_slice()),
-        on_plane,
-        cfg,
-    };
+    let g = Grower::new(depth, rgb, intrinsics, plane, cfg);
     let mut label = vec![u32::MAX; n];
     // (mask, pixels, confidence) per grown component, indexed by label.
     let mut comps: Vec<(Mask, usize, f64)> = Vec::new();
@@ -727,6 +765,101 @@ pub fn nearest_members(clusters: &guider_core::perception::PointCloud) -> Vec<Op
     best.into_iter().map(|b| b.map(|(_, i)| i)).collect()
 }
 
+/// [`prompts_of`] with [`PromptAt::Member`] and [`MemberAt::Surface`]: a projected centroid off
+/// its cluster ([`on_cluster`]) is replaced by the member nearest the centroid among the members
+/// on the cluster's main surface. The main surface is the depth-continuous region (the growth
+/// criterion of [`segment`], so the very mask that prompt will grow) holding the most of the
+/// cluster's member pixels (ties to the region grown first, from the lowest member index). A
+/// cluster without member pixels falls back to [`prompts_of`]'s nearest member. A member's pixel
+/// is its source pixel when the cloud keeps them, else its projection.
+///
+/// # Arguments
+/// * `clusters` — the clustered cloud, with labels and (for this rule) member pixels.
+/// * `snap` — the snapshot the prompts are for.
+/// * `plane` — the support plane in the camera frame, if known (as for [`segment`]).
+/// * `cfg` — the growth criterion.
+///
+/// # Returns
+/// One prompt (u, v) per centroid in front of the camera, in centroid order.
+pub fn surface_prompts(
+    clusters: &guider_core::perception::PointCloud,
+    snap: &guider_core::perception::Snapshot,
+    plane: Option<&SupportPlane>,
+    cfg: &PromptedSegmentationConfig,
+) -> Vec<[f64; 2]> {
+    let n = snap.depth.mm.len();
+    let (w, h) = (snap.depth.width as usize, snap.depth.height as usize);
+    if w * h != n || clusters.labels.len() != clusters.points.len() {
+        return prompts_of(clusters, snap, PromptAt::Member);
+    }
+    let to_cam = snap.pose.inverse();
+    let project = |p: [f64; 3]| {
+        snap.intrinsics
+            .project(guider_core::vision::transform(&to_cam, p))
+    };
+    let projected: Vec<Option<[f64; 2]>> = clusters.centroids.iter().map(|&c| project(c)).collect();
+    // Each point's pixel: its source pixel when the cloud keeps them, else its projection.
+    let pixel_of = |i: usize| -> Option<usize> {
+        if clusters.pixels.len() == clusters.points.len() {
+            return Some(clusters.pixels[i] as usize).filter(|&px| px < n);
+        }
+        let [u, v] = project(clusters.points[i])?;
+        let (u, v) = (u.round(), v.round());
+        (u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64)
+            .then(|| v as usize * w + u as usize)
+    };
+    let on = on_cluster(clusters, snap, &projected);
+    let nearest = prompts_of(clusters, snap, PromptAt::Member);
+    let g = Grower::new(&snap.depth, Some(&snap.rgb), &snap.intrinsics, plane, cfg);
+    let mut label = vec![u32::MAX; n];
+    let mut next_id = 0u32;
+    let mut out = Vec::with_capacity(nearest.len());
+    let mut fallback = nearest.into_iter();
+    for (k, uv) in projected.iter().enumerate() {
+        if uv.is_none() {
+            continue;
+        }
+        let fb = fallback.next();
+        if on[k] {
+            out.extend(fb);
+            continue;
+        }
+        // Member pixels of cluster k with a depth reading, and the region each lies on.
+        let members: Vec<(usize, usize)> = (0..clusters.points.len())
+            .filter(|&i| clusters.labels[i] == k as i32)
+            .filter_map(|i| Some((i, pixel_of(i)?)))
+            .filter(|&(_, px)| g.z[px] > 0.0)
+            .collect();
+        let mut count: std::collections::BTreeMap<u32, (usize, usize)> = Default::default();
+        for (order, &(_, px)) in members.iter().enumerate() {
+            if label[px] == u32::MAX {
+                g.grow(px, next_id, &mut label);
+                next_id += 1;
+            }
+            count.entry(label[px]).or_insert((0, order)).0 += 1;
+        }
+        let main = count
+            .iter()
+            .max_by(|a, b| a.1 .0.cmp(&b.1 .0).then(b.1 .1.cmp(&a.1 .1)))
+            .map(|(&id, _)| id);
+        let best = main.and_then(|id| {
+            members
+                .iter()
+                .filter(|&&(_, px)| label[px] == id)
+                .map(|&(i, px)| (dist2(clusters.points[i], clusters.centroids[k]), i, px))
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                .map(|(_, _, px)| px)
+        });
+        match best {
+            Some(px) => {
+                out.push([(px % w) as f64, (px / w) as f64]);
+            }
+            None => out.extend(fb),
+        }
+    }
+    out
+}
+
 fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
 }
@@ -745,10 +878,15 @@ impl guider_core::Cue for SegmentationStage {
     ) -> Result<(), guider_core::StageError> {
         let snap = ctx.snapshot()?;
         let clusters = ctx.inputs.cloud("clusters")?;
-        let prompts = prompts_of(clusters, snap, self.cfg.prompt);
         let plane = clusters
             .plane
             .and_then(|p| SupportPlane::from_base(p.normal, p.offset, &snap.pose).ok());
+        let prompts = match (self.cfg.prompt, self.cfg.member) {
+            (PromptAt::Member, MemberAt::Surface) => {
+                surface_prompts(clusters, snap, plane.as_ref(), &self.cfg)
+            }
+            (at, _) => prompts_of(clusters, snap, at),
+        };
         let seg = segment(
             &snap.depth,
             Some(&snap.rgb),
