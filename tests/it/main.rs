@@ -14,6 +14,7 @@ mod nav_props;
 mod onnx;
 mod perceive;
 mod perceive_faults;
+mod perceive_tape_roll;
 mod perception_bench;
 mod pose_stability;
 mod recording;
