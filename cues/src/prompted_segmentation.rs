@@ -805,8 +805,7 @@ pub fn surface_prompts(
         }
         let [u, v] = project(clusters.points[i])?;
         let (u, v) = (u.round(), v.round());
-        (u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64)
-            .then(|| v as usize * w + u as usize)
+        (u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64).then(|| v as usize * w + u as usize)
     };
     let on = on_cluster(clusters, snap, &projected);
     let nearest = prompts_of(clusters, snap, PromptAt::Member);
@@ -1317,8 +1316,15 @@ mod tests {
                 "color_step",
                 "plane_tol",
                 "seed_radius",
-                "prompt"
+                "prompt",
+                "member"
             ]
+        );
+        let t: toml::Table = toml::from_str("member = \"nearest\"").unwrap();
+        let p: PromptedSegmentationConfig = guider_core::params::parse(&t).unwrap();
+        assert_eq!(
+            (p.member, cfg.member),
+            (MemberAt::Nearest, MemberAt::Surface)
         );
     }
 

@@ -39,8 +39,20 @@ fn best_iou(bench: u64, index: u64, name: &str) -> f64 {
     d.objects
         .iter()
         .map(|o| {
-            let inter = o.mask.data.iter().zip(&truth).filter(|(a, b)| **a && **b).count();
-            let union = o.mask.data.iter().zip(&truth).filter(|(a, b)| **a || **b).count();
+            let inter = o
+                .mask
+                .data
+                .iter()
+                .zip(&truth)
+                .filter(|(a, b)| **a && **b)
+                .count();
+            let union = o
+                .mask
+                .data
+                .iter()
+                .zip(&truth)
+                .filter(|(a, b)| **a || **b)
+                .count();
             inter as f64 / union.max(1) as f64
         })
         .fold(0.0, f64::max)
