@@ -95,6 +95,9 @@ enum Command {
         /// Print each perception stage's wall time to stderr.
         #[arg(long)]
         timings: bool,
+        /// Write objects.json and plane.json only: no stages/*.npy, stages/*.png, prompts.png, clusters.ply.
+        #[arg(long)]
+        no_stages: bool,
     },
     /// Perception benchmark: render random tabletop scenes (or read a folder of them), run `perceive` on each, score it against the truth.
     #[command(name = "perception-bench")]
@@ -114,6 +117,9 @@ enum Command {
         /// Output folder: scenes/, scenes.csv, objects.csv, timings.csv, summary.md, summary.png.
         #[arg(long)]
         out: PathBuf,
+        /// Also write each scene's stage images (out/stages/*.png, prompts.png, clusters.ply; timed with them).
+        #[arg(long)]
+        stage_images: bool,
     },
     /// Simulate the synthetic benchmark: every participant doing every task, one rosbag2 MCAP file each.
     Simulate {
@@ -249,8 +255,21 @@ fn run(cli: Cli) -> ExitCode {
             config,
             out,
             timings,
-        } => crate::perceive::perceive(rgb, depth, camera, pose.as_deref(), config.as_deref(), out)
-            .map(|s| {
+            no_stages,
+        } => crate::perceive::perceive_with(
+            rgb,
+            depth,
+            camera,
+            pose.as_deref(),
+            config.as_deref(),
+            out,
+            if *no_stages {
+                crate::perceive::PerceiveOutputs::OBJECTS_ONLY
+            } else {
+                crate::perceive::PerceiveOutputs::ALL
+            },
+        )
+        .map(|s| {
                 let mut text = String::new();
                 for w in &s.warnings {
                     eprintln!("warning: {w}");
@@ -291,6 +310,7 @@ fn run(cli: Cli) -> ExitCode {
             from,
             config,
             out,
+            stage_images,
         } => crate::perception_bench::perception_bench(&crate::perception_bench::BenchArgs {
             source: match (from, scenes) {
                 (Some(dir), _) => crate::perception_bench::Source::From(dir),
@@ -301,6 +321,7 @@ fn run(cli: Cli) -> ExitCode {
             },
             config: config.as_deref(),
             out,
+            stage_images: *stage_images,
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }),
         Command::Inspect { file } => crate::simulate::inspect(file),

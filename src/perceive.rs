@@ -21,8 +21,31 @@ pub struct PerceiveSummary {
     pub stage_times: Vec<guider_core::StageTime>,
 }
 
+/// What `guider perceive` writes besides `objects.json` and `plane.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PerceiveOutputs {
+    /// The stage maps as `stages/<name>.npy` (float32, one value per pixel).
+    pub stage_npy: bool,
+    /// The stage maps as `stages/<name>.png`, the prompts over the RGB image (`prompts.png`) and
+    /// the labelled cloud (`clusters.ply`).
+    pub stage_images: bool,
+}
+
+impl PerceiveOutputs {
+    /// Every file (the default of `guider perceive`).
+    pub const ALL: Self = Self {
+        stage_npy: true,
+        stage_images: true,
+    };
+    /// `objects.json` and `plane.json` only (`guider perceive --no-stages`).
+    pub const OBJECTS_ONLY: Self = Self {
+        stage_npy: false,
+        stage_images: false,
+    };
+}
+
 /// `guider perceive --rgb RGB.png --depth DEPTH.png --camera CAM.yaml [--pose POSE.json]
-/// [--config C] --out DIR`.
+/// [--config C] --out DIR`: [`perceive_with`] writing every file ([`PerceiveOutputs::ALL`]).
 pub fn perceive(
     rgb: &Path,
     depth: &Path,
@@ -30,6 +53,20 @@ pub fn perceive(
     pose: Option<&Path>,
     config: Option<&Path>,
     out: &Path,
+) -> Result<PerceiveSummary, CliError> {
+    perceive_with(rgb, depth, camera, pose, config, out, PerceiveOutputs::ALL)
+}
+
+/// [`perceive`], writing the files `outputs` selects besides `objects.json` and `plane.json`
+/// (the detections do not depend on it: only what is written does).
+pub fn perceive_with(
+    rgb: &Path,
+    depth: &Path,
+    camera: &Path,
+    pose: Option<&Path>,
+    config: Option<&Path>,
+    out: &Path,
+    outputs: PerceiveOutputs,
 ) -> Result<PerceiveSummary, CliError> {
     let mut plan = load_plan(config)?;
     let det = plan.detections.ok_or_else(|| {
@@ -86,7 +123,9 @@ pub fn perceive(
     let pipeline = run_snapshot(plan, snap.clone())?;
     let stage_times = pipeline.stage_times();
 
-    std::fs::create_dir_all(out.join("stages")).map_err(out_err(out))?;
+    let stages = outputs.stage_npy || outputs.stage_images;
+    let dir = if stages { out.join("stages") } else { out.to_path_buf() };
+    std::fs::create_dir_all(&dir).map_err(out_err(&dir))?;
     let plan = pipeline.plan();
     let mut warnings: Vec<String> = Vec::new();
     let mut detections = Detections::default();
@@ -108,12 +147,14 @@ pub fn perceive(
                     std::fs::write(&f, serde_json::to_string_pretty(&v).expect("json"))
                         .map_err(out_err(&f))?;
                 }
-                if !c.labels.is_empty() || (!c.centroids.is_empty() && clusters.is_none()) {
+                if outputs.stage_images
+                    && (!c.labels.is_empty() || (!c.centroids.is_empty() && clusters.is_none()))
+                {
                     clusters = Some(c.clone());
                 }
             }
-            Output::Saliency(s) => stage_maps.push(("saliency".into(), s.s.clone())),
-            Output::Instances(ins) => {
+            Output::Saliency(s) if stages => stage_maps.push(("saliency".into(), s.s.clone())),
+            Output::Instances(ins) if stages => {
                 let m = &ins.merged;
                 let data = m.data.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect();
                 stage_maps.push((
@@ -124,11 +165,13 @@ pub fn perceive(
                         data,
                     },
                 ));
-                let f = out.join("prompts.png");
-                crate::plot::prompts_png(&f, &snap.rgb, &ins.prompts)
-                    .map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
+                if outputs.stage_images {
+                    let f = out.join("prompts.png");
+                    crate::plot::prompts_png(&f, &snap.rgb, &ins.prompts)
+                        .map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
+                }
             }
-            Output::Pixels(p) => {
+            Output::Pixels(p) if stages => {
                 if p.stages.is_empty() {
                     stage_maps.push(("fused".into(), p.p.clone()));
                 } else {
@@ -143,24 +186,30 @@ pub fn perceive(
     if !plan.stages.iter().any(|s| s.spec.output == PortKind::Cloud) {
         warnings.push("the config has no point-cloud stage".into());
     }
-    // final: every object's pixels at its score g_i
-    let (w, h) = (snap.intrinsics.width, snap.intrinsics.height);
-    let mut g = FloatMap::filled(w, h, 0.0);
-    for o in &detections.objects {
-        for (px, &m) in g.data.iter_mut().zip(&o.mask.data) {
-            if m {
-                *px = o.g as f32;
+    if stages {
+        // final: every object's pixels at its score g_i
+        let (w, h) = (snap.intrinsics.width, snap.intrinsics.height);
+        let mut g = FloatMap::filled(w, h, 0.0);
+        for o in &detections.objects {
+            for (px, &m) in g.data.iter_mut().zip(&o.mask.data) {
+                if m {
+                    *px = o.g as f32;
+                }
             }
         }
+        stage_maps.push(("final".into(), g));
     }
-    stage_maps.push(("final".into(), g));
     for (name, map) in &stage_maps {
-        let npy = out.join("stages").join(format!("{name}.npy"));
-        crate::npy::write_f32_2d(&npy, map.height as usize, map.width as usize, &map.data)
-            .map_err(out_err(&npy))?;
-        let png = out.join("stages").join(format!("{name}.png"));
-        crate::plot::image_map_png(&png, map, name)
-            .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+        if outputs.stage_npy {
+            let npy = dir.join(format!("{name}.npy"));
+            crate::npy::write_f32_2d(&npy, map.height as usize, map.width as usize, &map.data)
+                .map_err(out_err(&npy))?;
+        }
+        if outputs.stage_images {
+            let png = dir.join(format!("{name}.png"));
+            crate::plot::image_map_png(&png, map, name)
+                .map_err(|e| CliError::Output(png.clone(), e.to_string()))?;
+        }
     }
     if let Some(c) = &clusters {
         let f = out.join("clusters.ply");

@@ -28,8 +28,9 @@
 //!                                "visible_centroid",
 //!                                "visible_pixels", "median_true_depth"}]}
 //!                               (with --from only "objects[].label" is required)
-//!     out/                      what `guider perceive` wrote (objects.json, prompts.png,
-//!                               stages/*.png; the stages' .npy maps are deleted after scoring)
+//!     out/                      what `guider perceive --no-stages` wrote (objects.json,
+//!                               plane.json); with `--stage-images` also prompts.png,
+//!                               clusters.ply and stages/*.png (never the stages' .npy maps)
 //! DIR/scenes.csv                one row per scene
 //! DIR/objects.csv               one row per true object, then one per spurious detection
 //! DIR/timings.csv               per scene, the whole `perceive` call and every stage (ms)
@@ -123,6 +124,9 @@ pub struct BenchArgs<'a> {
     pub config: Option<&'a Path>,
     /// Output folder.
     pub out: &'a Path,
+    /// Also write each scene's stage images (`out/stages/*.png`, `prompts.png`, `clusters.ply`);
+    /// the timings then include writing them.
+    pub stage_images: bool,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -420,7 +424,7 @@ pub fn run(args: &BenchArgs) -> Result<BenchReport, CliError> {
     let mut scenes = Vec::new();
     for (id, input) in ids.iter().zip(&inputs) {
         let out = args.out.join("scenes").join(id).join("out");
-        scenes.push(score_scene(id, input, &out, args.config, &checks));
+        scenes.push(score_scene(id, input, &out, args.config, &checks, args.stage_images));
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -693,16 +697,21 @@ fn score_scene(
     out: &Path,
     config: Option<&Path>,
     checks: &[ExactCheck],
+    stage_images: bool,
 ) -> SceneScore {
     let pose = input.dir.join("pose.json");
     let t0 = Instant::now();
-    let result = crate::perceive::perceive(
+    let result = crate::perceive::perceive_with(
         &input.dir.join("rgb.png"),
         &input.dir.join("depth.png"),
         &input.dir.join("camera.yaml"),
         pose.is_file().then_some(pose.as_path()),
         config,
         out,
+        crate::perceive::PerceiveOutputs {
+            stage_npy: false,
+            stage_images,
+        },
     );
     let whole_ms = t0.elapsed().as_secs_f64() * 1e3;
     let (dets, stage_ms, error) = match result {
@@ -724,14 +733,6 @@ fn score_scene(
     } else {
         (BTreeMap::new(), error)
     };
-    // The stage maps as .npy are 1.2 MB each: keep the PNGs only.
-    if let Ok(rd) = std::fs::read_dir(out.join("stages")) {
-        for e in rd.flatten() {
-            if e.path().extension().is_some_and(|x| x == "npy") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
     let masks: Vec<&[bool]> = dets.iter().map(|d| d.mask.data.as_slice()).collect();
     let truth_labels: Vec<u16> = input.truth.objects.iter().map(|o| o.label).collect();
     let ov = Overlaps::new(&input.labels, &truth_labels, &masks);

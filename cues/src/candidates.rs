@@ -19,6 +19,8 @@
 use guider_core::perception::Instances;
 use guider_core::vision::{DepthImage, Mask};
 
+use crate::tool::{mask_bounds, PixelBounds};
+
 /// The kept instance masks of `ins`, those sharing a pixel (transitively) merged into one, ordered
 /// by first pixel; the [`components`] of F when `ins` holds no kept mask of F's size.
 pub fn instance_groups(ins: &Instances) -> Vec<Mask> {
@@ -42,30 +44,55 @@ pub fn instance_groups(ins: &Instances) -> Vec<Mask> {
         }
         i
     }
+    // Each mask's pixels are visited in raster order within its bounding box (the pixels outside
+    // it are unset), and the union box of all of them bounds the raster pass below.
+    let wu = w as usize;
     let mut owner = vec![usize::MAX; n];
+    let mut union: Option<PixelBounds> = None;
     for (k, m) in kept.iter().enumerate() {
-        for (i, _) in m.data.iter().enumerate().filter(|(_, &b)| b) {
-            if owner[i] == usize::MAX {
-                owner[i] = k;
-            } else {
-                let (a, b) = (root(&mut parent, owner[i]), root(&mut parent, k));
-                parent[a.max(b)] = a.min(b);
+        let Some(b) = mask_bounds(m) else {
+            continue;
+        };
+        union = Some(match union {
+            None => b,
+            Some(u) => [u[0].min(b[0]), u[1].min(b[1]), u[2].max(b[2]), u[3].max(b[3])],
+        });
+        let [u0, v0, u1, v1] = b.map(|x| x as usize);
+        for v in v0..=v1 {
+            let row = v * wu;
+            for (j, _) in m.data[row + u0..=row + u1]
+                .iter()
+                .enumerate()
+                .filter(|(_, &b)| b)
+            {
+                let i = row + u0 + j;
+                if owner[i] == usize::MAX {
+                    owner[i] = k;
+                } else {
+                    let (a, b) = (root(&mut parent, owner[i]), root(&mut parent, k));
+                    parent[a.max(b)] = a.min(b);
+                }
             }
         }
     }
     // One mask per group, ordered by first pixel (raster order of `owner`).
     let mut group_of: Vec<Option<usize>> = vec![None; kept.len()];
     let mut out: Vec<Mask> = Vec::new();
-    for i in 0..n {
-        if owner[i] == usize::MAX {
-            continue;
+    let Some([u0, v0, u1, v1]) = union.map(|b| b.map(|x| x as usize)) else {
+        return out;
+    };
+    for v in v0..=v1 {
+        for i in v * wu + u0..=v * wu + u1 {
+            if owner[i] == usize::MAX {
+                continue;
+            }
+            let g = root(&mut parent, owner[i]);
+            let j = *group_of[g].get_or_insert_with(|| {
+                out.push(Mask::empty(w, h));
+                out.len() - 1
+            });
+            out[j].data[i] = true;
         }
-        let g = root(&mut parent, owner[i]);
-        let j = *group_of[g].get_or_insert_with(|| {
-            out.push(Mask::empty(w, h));
-            out.len() - 1
-        });
-        out[j].data[i] = true;
     }
     out
 }
@@ -160,19 +187,12 @@ pub fn fill_unmeasured_holes(mask: &Mask, depth: &DepthImage) -> Mask {
 /// is either outside the bounding box, off the image, or on the image border: background reaching
 /// it is not enclosed.
 fn padded_bounds(mask: &Mask) -> Option<[usize; 4]> {
-    let w = mask.width as usize;
-    let (mut lo, mut hi) = ([usize::MAX; 2], [0usize; 2]);
-    for (i, _) in mask.data.iter().enumerate().filter(|(_, &b)| b) {
-        let (u, v) = (i % w, i / w);
-        lo = [lo[0].min(u), lo[1].min(v)];
-        hi = [hi[0].max(u), hi[1].max(v)];
-    }
-    (lo[0] != usize::MAX).then(|| {
+    mask_bounds(mask).map(|[u0, v0, u1, v1]| {
         [
-            lo[0].saturating_sub(1),
-            lo[1].saturating_sub(1),
-            hi[0] + 1,
-            hi[1] + 1,
+            (u0 as usize).saturating_sub(1),
+            (v0 as usize).saturating_sub(1),
+            u1 as usize + 1,
+            v1 as usize + 1,
         ]
     })
 }

@@ -391,13 +391,22 @@ pub fn metric_scale(mask: &Mask, depth: &DepthImage, intrinsics: &Intrinsics) ->
     {
         return None;
     }
-    let mut z: Vec<u16> = mask
-        .data
-        .iter()
-        .zip(&depth.mm)
-        .filter(|&(&m, &d)| m && d > 0)
-        .map(|(_, &d)| d)
-        .collect();
+    // Row-major over the mask's bounding box: the same values in the same order as over the
+    // whole image.
+    let mut z: Vec<u16> = Vec::new();
+    if let Some([u0, v0, u1, v1]) = mask_bounds(mask) {
+        let w = mask.width as usize;
+        for v in v0 as usize..=v1 as usize {
+            let (a, b) = (v * w + u0 as usize, v * w + u1 as usize + 1);
+            z.extend(
+                mask.data[a..b]
+                    .iter()
+                    .zip(&depth.mm[a..b])
+                    .filter(|&(&m, &d)| m && d > 0)
+                    .map(|(_, &d)| d),
+            );
+        }
+    }
     if z.is_empty() {
         return None;
     }
@@ -643,6 +652,13 @@ pub fn precheck_jaw(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckE
     precheck(obj, tool)
 }
 
+/// Whether any flag of `data` is set. An OR over fixed-size chunks without an early exit inside
+/// a chunk, which the compiler vectorises: the fast path over the empty parts of full-image masks.
+#[inline]
+pub fn any_set(data: &[bool]) -> bool {
+    data.chunks(64).any(|c| c.iter().fold(false, |a, &x| a | x))
+}
+
 /// Bounding box of the set pixels of a well-formed mask, `None` when it is empty (or malformed).
 pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     let w = mask.width as usize;
@@ -651,6 +667,9 @@ pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     }
     let mut b: Option<PixelBounds> = None;
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
+        if !any_set(row) {
+            continue;
+        }
         let (Some(a), Some(z)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x)) else {
             continue;
         };

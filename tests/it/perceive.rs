@@ -154,6 +154,35 @@ fn perceive_is_deterministic() {
 }
 
 #[test]
+fn no_stages_writes_the_same_objects_and_no_stage_file() {
+    let d = crate::tmp();
+    write_inputs(d.path(), &DepthNoise::d435i());
+    let all = run(d.path());
+    let dir = d.path();
+    let bare = dir.join("bare");
+    let s = guider::perceive::perceive_with(
+        &dir.join("rgb.png"),
+        &dir.join("depth.png"),
+        &dir.join("camera.yaml"),
+        Some(&dir.join("pose.json")),
+        None,
+        &bare,
+        guider::perceive::PerceiveOutputs::OBJECTS_ONLY,
+    )
+    .unwrap();
+    assert!(!all.detections.objects.is_empty());
+    assert_eq!(format!("{:?}", all.detections), format!("{:?}", s.detections));
+    for f in ["objects.json", "plane.json"] {
+        let a = std::fs::read(dir.join("out").join(f)).unwrap();
+        assert_eq!(a, std::fs::read(bare.join(f)).unwrap(), "{f}");
+    }
+    assert!(dir.join("out/stages/final.npy").is_file() && dir.join("out/prompts.png").is_file());
+    for f in ["stages", "prompts.png", "clusters.ply"] {
+        assert!(!bare.join(f).exists(), "{f} written with --no-stages");
+    }
+}
+
+#[test]
 fn bad_snapshots_are_refused_with_the_file_named() {
     let d = crate::tmp();
     let dir = d.path();

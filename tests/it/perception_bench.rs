@@ -43,6 +43,7 @@ fn five_scenes_are_written_scored_and_rescored_from_the_folder() {
         },
         config: None,
         out: &out,
+        stage_images: false,
         progress: false,
     })
     .unwrap();
@@ -157,10 +158,19 @@ fn five_scenes_are_written_scored_and_rescored_from_the_folder() {
         source: Source::From(&out),
         config: None,
         out: &out2,
+        stage_images: true,
         progress: false,
     })
     .unwrap();
     assert_eq!(again.hash, report.hash);
+    // Without --stage-images only objects.json and plane.json are written; with it the PNGs too,
+    // never the .npy maps.
+    let first = out.join("scenes/s0000/out");
+    assert!(first.join("objects.json").is_file() && first.join("plane.json").is_file());
+    assert!(!first.join("stages").exists() && !first.join("prompts.png").exists());
+    let imaged = out2.join("scenes/s0000/out");
+    assert!(imaged.join("stages/final.png").is_file() && imaged.join("prompts.png").is_file());
+    assert!(!imaged.join("stages/final.npy").exists());
     for f in ["scenes.csv", "objects.csv"] {
         assert_eq!(read(&out.join(f)), read(&out2.join(f)), "{f}");
     }
