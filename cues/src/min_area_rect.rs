@@ -116,7 +116,7 @@ pub fn mask_hull(mask: &Mask, points: PixelPoints) -> Vec<[f64; 2]> {
     }
     let mut pts = Vec::new();
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
-        let (Some(a), Some(z)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x)) else {
+        let (Some(a), Some(z)) = (crate::tool::first_set(row), crate::tool::last_set(row)) else {
             continue;
         };
         let (a, z, v) = (a as i64, z as i64, v as i64);

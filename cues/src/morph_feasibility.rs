@@ -196,7 +196,7 @@ pub fn morph_check(obj: &ObjectView, tool: &Tool, cfg: &MorphConfig) -> MorphRes
     };
     let radius_px = tool.radius() / obj.gamma;
     let eroded = erode_in_bounds(obj.mask, b, radius_px, cfg.outside_image_is_object);
-    let feasible = !eroded.data.iter().any(|&x| x);
+    let feasible = !crate::tool::any_set(&eroded.data);
     MorphResult {
         verdict: Verdict::of(obj.mask, feasible, Vec::new()),
         eroded,

@@ -656,7 +656,45 @@ pub fn precheck_jaw(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckE
 /// a chunk, which the compiler vectorises: the fast path over the empty parts of full-image masks.
 #[inline]
 pub fn any_set(data: &[bool]) -> bool {
-    data.chunks(64).any(|c| c.iter().fold(false, |a, &x| a | x))
+    let chunks = data.chunks_exact(CHUNK);
+    let rest = chunks.remainder();
+    chunks.into_iter().any(chunk_set) || rest.iter().any(|&x| x)
+}
+
+/// The chunk length of [`any_set`], [`first_set`] and [`last_set`].
+const CHUNK: usize = 32;
+
+/// Whether any flag of a chunk is set: an OR without an early exit (vectorised).
+#[inline]
+fn chunk_set(c: &[bool]) -> bool {
+    c.iter().fold(0u8, |a, &x| a | x as u8) != 0
+}
+
+/// Index of the first set flag of `data` ([`slice::iter`]`().position`, skipping unset chunks
+/// at once).
+#[inline]
+pub fn first_set(data: &[bool]) -> Option<usize> {
+    let mut base = 0;
+    for c in data.chunks(CHUNK) {
+        if chunk_set(c) {
+            return c.iter().position(|&x| x).map(|p| base + p);
+        }
+        base += c.len();
+    }
+    None
+}
+
+/// Index of the last set flag of `data` (`rposition`, skipping unset chunks at once).
+#[inline]
+pub fn last_set(data: &[bool]) -> Option<usize> {
+    let mut end = data.len();
+    for c in data.rchunks(CHUNK) {
+        end -= c.len();
+        if chunk_set(c) {
+            return c.iter().rposition(|&x| x).map(|p| end + p);
+        }
+    }
+    None
 }
 
 /// Bounding box of the set pixels of a well-formed mask, `None` when it is empty (or malformed).
@@ -667,10 +705,7 @@ pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     }
     let mut b: Option<PixelBounds> = None;
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
-        if !any_set(row) {
-            continue;
-        }
-        let (Some(a), Some(z)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x)) else {
+        let (Some(a), Some(z)) = (first_set(row), last_set(row)) else {
             continue;
         };
         let (a, z, v) = (a as u32, z as u32, v as u32);
@@ -903,6 +938,25 @@ mod tests {
         };
         assert_eq!(metric_scale(&mask, &depth_1m(), &k), None);
         assert!(ObjectView::new(&mask, &zero, &intrinsics()).gamma.is_nan());
+    }
+
+    #[test]
+    fn the_chunked_scans_agree_with_position_and_any() {
+        // Lengths around the chunk size, one or two set flags anywhere.
+        for n in [0usize, 1, 31, 32, 33, 64, 65, 100, 640] {
+            let none = vec![false; n];
+            assert_eq!((any_set(&none), first_set(&none), last_set(&none)), (false, None, None));
+            for i in 0..n {
+                for j in [i, (i * 7 + 3) % n] {
+                    let mut d = vec![false; n];
+                    d[i] = true;
+                    d[j] = true;
+                    assert!(any_set(&d), "{n} {i} {j}");
+                    assert_eq!(first_set(&d), d.iter().position(|&x| x), "{n} {i} {j}");
+                    assert_eq!(last_set(&d), d.iter().rposition(|&x| x), "{n} {i} {j}");
+                }
+            }
+        }
     }
 
     #[test]
