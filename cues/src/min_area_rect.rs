@@ -116,9 +116,10 @@ pub fn mask_hull(mask: &Mask, points: PixelPoints) -> Vec<[f64; 2]> {
     }
     let mut pts = Vec::new();
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
-        let (Some(a), Some(z)) = (crate::tool::first_set(row), crate::tool::last_set(row)) else {
+        let Some(a) = crate::tool::first_set(row) else {
             continue;
         };
+        let z = crate::tool::last_set(row).expect("a row with a set flag");
         let (a, z, v) = (a as i64, z as i64, v as i64);
         match points {
             PixelPoints::Centres => pts.extend([[a, v], [z, v]]),

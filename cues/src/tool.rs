@@ -652,49 +652,29 @@ pub fn precheck_jaw(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckE
     precheck(obj, tool)
 }
 
-/// Whether any flag of `data` is set. An OR over fixed-size chunks without an early exit inside
-/// a chunk, which the compiler vectorises: the fast path over the empty parts of full-image masks.
+/// Whether any flag of `data` is set ([`first_set`]): the fast path over the empty parts of
+/// full-image masks.
 #[inline]
 pub fn any_set(data: &[bool]) -> bool {
-    let chunks = data.chunks_exact(CHUNK);
-    let rest = chunks.remainder();
-    chunks.into_iter().any(chunk_set) || rest.iter().any(|&x| x)
+    first_set(data).is_some()
 }
 
-/// The chunk length of [`any_set`], [`first_set`] and [`last_set`].
-const CHUNK: usize = 32;
-
-/// Whether any flag of a chunk is set: an OR without an early exit (vectorised).
+/// `data` as bytes (a `bool` is one byte, 0 or 1).
 #[inline]
-fn chunk_set(c: &[bool]) -> bool {
-    c.iter().fold(0u8, |a, &x| a | x as u8) != 0
+fn bytes(data: &[bool]) -> &[u8] {
+    bytemuck::cast_slice(data)
 }
 
-/// Index of the first set flag of `data` ([`slice::iter`]`().position`, skipping unset chunks
-/// at once).
+/// Index of the first set flag of `data` (`iter().position`, by a vectorised byte search).
 #[inline]
 pub fn first_set(data: &[bool]) -> Option<usize> {
-    let mut base = 0;
-    for c in data.chunks(CHUNK) {
-        if chunk_set(c) {
-            return c.iter().position(|&x| x).map(|p| base + p);
-        }
-        base += c.len();
-    }
-    None
+    memchr::memchr(1, bytes(data))
 }
 
-/// Index of the last set flag of `data` (`rposition`, skipping unset chunks at once).
+/// Index of the last set flag of `data` (`iter().rposition`, by a vectorised byte search).
 #[inline]
 pub fn last_set(data: &[bool]) -> Option<usize> {
-    let mut end = data.len();
-    for c in data.rchunks(CHUNK) {
-        end -= c.len();
-        if chunk_set(c) {
-            return c.iter().rposition(|&x| x).map(|p| end + p);
-        }
-    }
-    None
+    memchr::memrchr(1, bytes(data))
 }
 
 /// Bounding box of the set pixels of a well-formed mask, `None` when it is empty (or malformed).
@@ -705,9 +685,10 @@ pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     }
     let mut b: Option<PixelBounds> = None;
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
-        let (Some(a), Some(z)) = (first_set(row), last_set(row)) else {
+        let Some(a) = first_set(row) else {
             continue;
         };
+        let z = last_set(row).expect("a row with a set flag");
         let (a, z, v) = (a as u32, z as u32, v as u32);
         b = Some(match b {
             None => [a, v, z, v],
