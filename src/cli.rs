@@ -270,26 +270,26 @@ fn run(cli: Cli) -> ExitCode {
             },
         )
         .map(|s| {
-                let mut text = String::new();
-                for w in &s.warnings {
-                    eprintln!("warning: {w}");
+            let mut text = String::new();
+            for w in &s.warnings {
+                eprintln!("warning: {w}");
+            }
+            if *timings {
+                for t in &s.stage_times {
+                    eprintln!(
+                        "timing: {:<28} {:>9.2} ms",
+                        t.name,
+                        t.total.as_secs_f64() * 1e3
+                    );
                 }
-                if *timings {
-                    for t in &s.stage_times {
-                        eprintln!(
-                            "timing: {:<28} {:>9.2} ms",
-                            t.name,
-                            t.total.as_secs_f64() * 1e3
-                        );
-                    }
-                }
-                text += &format!(
-                    "{} objects; outputs in {}\n",
-                    s.detections.objects.len(),
-                    out.display()
-                );
-                text
-            }),
+            }
+            text += &format!(
+                "{} objects; outputs in {}\n",
+                s.detections.objects.len(),
+                out.display()
+            );
+            text
+        }),
         Command::Simulate {
             out,
             participants,

@@ -124,7 +124,11 @@ pub fn perceive_with(
     let stage_times = pipeline.stage_times();
 
     let stages = outputs.stage_npy || outputs.stage_images;
-    let dir = if stages { out.join("stages") } else { out.to_path_buf() };
+    let dir = if stages {
+        out.join("stages")
+    } else {
+        out.to_path_buf()
+    };
     std::fs::create_dir_all(&dir).map_err(out_err(&dir))?;
     let plan = pipeline.plan();
     let mut warnings: Vec<String> = Vec::new();

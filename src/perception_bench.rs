@@ -424,7 +424,14 @@ pub fn run(args: &BenchArgs) -> Result<BenchReport, CliError> {
     let mut scenes = Vec::new();
     for (id, input) in ids.iter().zip(&inputs) {
         let out = args.out.join("scenes").join(id).join("out");
-        scenes.push(score_scene(id, input, &out, args.config, &checks, args.stage_images));
+        scenes.push(score_scene(
+            id,
+            input,
+            &out,
+            args.config,
+            &checks,
+            args.stage_images,
+        ));
         bar.inc(1);
     }
     bar.finish_and_clear();

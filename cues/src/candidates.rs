@@ -55,7 +55,12 @@ pub fn instance_groups(ins: &Instances) -> Vec<Mask> {
         };
         union = Some(match union {
             None => b,
-            Some(u) => [u[0].min(b[0]), u[1].min(b[1]), u[2].max(b[2]), u[3].max(b[3])],
+            Some(u) => [
+                u[0].min(b[0]),
+                u[1].min(b[1]),
+                u[2].max(b[2]),
+                u[3].max(b[3]),
+            ],
         });
         let [u0, v0, u1, v1] = b.map(|x| x as usize);
         for v in v0..=v1 {

@@ -923,10 +923,13 @@ mod tests {
 
     #[test]
     fn the_chunked_scans_agree_with_position_and_any() {
-        // Lengths around the chunk size, one or two set flags anywhere.
+        // Lengths around the byte search's vector widths, one or two set flags anywhere.
         for n in [0usize, 1, 31, 32, 33, 64, 65, 100, 640] {
             let none = vec![false; n];
-            assert_eq!((any_set(&none), first_set(&none), last_set(&none)), (false, None, None));
+            assert_eq!(
+                (any_set(&none), first_set(&none), last_set(&none)),
+                (false, None, None)
+            );
             for i in 0..n {
                 for j in [i, (i * 7 + 3) % n] {
                     let mut d = vec![false; n];

@@ -171,7 +171,10 @@ fn no_stages_writes_the_same_objects_and_no_stage_file() {
     )
     .unwrap();
     assert!(!all.detections.objects.is_empty());
-    assert_eq!(format!("{:?}", all.detections), format!("{:?}", s.detections));
+    assert_eq!(
+        format!("{:?}", all.detections),
+        format!("{:?}", s.detections)
+    );
     for f in ["objects.json", "plane.json"] {
         let a = std::fs::read(dir.join("out").join(f)).unwrap();
         assert_eq!(a, std::fs::read(bare.join(f)).unwrap(), "{f}");
