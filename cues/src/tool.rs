@@ -391,13 +391,22 @@ pub fn metric_scale(mask: &Mask, depth: &DepthImage, intrinsics: &Intrinsics) ->
     {
         return None;
     }
-    let mut z: Vec<u16> = mask
-        .data
-        .iter()
-        .zip(&depth.mm)
-        .filter(|&(&m, &d)| m && d > 0)
-        .map(|(_, &d)| d)
-        .collect();
+    // Row-major over the mask's bounding box: the same values in the same order as over the
+    // whole image.
+    let mut z: Vec<u16> = Vec::new();
+    if let Some([u0, v0, u1, v1]) = mask_bounds(mask) {
+        let w = mask.width as usize;
+        for v in v0 as usize..=v1 as usize {
+            let (a, b) = (v * w + u0 as usize, v * w + u1 as usize + 1);
+            z.extend(
+                mask.data[a..b]
+                    .iter()
+                    .zip(&depth.mm[a..b])
+                    .filter(|&(&m, &d)| m && d > 0)
+                    .map(|(_, &d)| d),
+            );
+        }
+    }
     if z.is_empty() {
         return None;
     }
@@ -643,6 +652,31 @@ pub fn precheck_jaw(obj: &ObjectView, tool: &Tool) -> Result<PixelBounds, CheckE
     precheck(obj, tool)
 }
 
+/// Whether any flag of `data` is set ([`first_set`]): the fast path over the empty parts of
+/// full-image masks.
+#[inline]
+pub fn any_set(data: &[bool]) -> bool {
+    first_set(data).is_some()
+}
+
+/// `data` as bytes (a `bool` is one byte, 0 or 1).
+#[inline]
+fn bytes(data: &[bool]) -> &[u8] {
+    bytemuck::cast_slice(data)
+}
+
+/// Index of the first set flag of `data` (`iter().position`, by a vectorised byte search).
+#[inline]
+pub fn first_set(data: &[bool]) -> Option<usize> {
+    memchr::memchr(1, bytes(data))
+}
+
+/// Index of the last set flag of `data` (`iter().rposition`, by a vectorised byte search).
+#[inline]
+pub fn last_set(data: &[bool]) -> Option<usize> {
+    memchr::memrchr(1, bytes(data))
+}
+
 /// Bounding box of the set pixels of a well-formed mask, `None` when it is empty (or malformed).
 pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     let w = mask.width as usize;
@@ -651,9 +685,10 @@ pub fn mask_bounds(mask: &Mask) -> Option<PixelBounds> {
     }
     let mut b: Option<PixelBounds> = None;
     for (v, row) in mask.data.chunks_exact(w).enumerate() {
-        let (Some(a), Some(z)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x)) else {
+        let Some(a) = first_set(row) else {
             continue;
         };
+        let z = last_set(row).expect("a row with a set flag");
         let (a, z, v) = (a as u32, z as u32, v as u32);
         b = Some(match b {
             None => [a, v, z, v],
@@ -884,6 +919,28 @@ mod tests {
         };
         assert_eq!(metric_scale(&mask, &depth_1m(), &k), None);
         assert!(ObjectView::new(&mask, &zero, &intrinsics()).gamma.is_nan());
+    }
+
+    #[test]
+    fn the_chunked_scans_agree_with_position_and_any() {
+        // Lengths around the byte search's vector widths, one or two set flags anywhere.
+        for n in [0usize, 1, 31, 32, 33, 64, 65, 100, 640] {
+            let none = vec![false; n];
+            assert_eq!(
+                (any_set(&none), first_set(&none), last_set(&none)),
+                (false, None, None)
+            );
+            for i in 0..n {
+                for j in [i, (i * 7 + 3) % n] {
+                    let mut d = vec![false; n];
+                    d[i] = true;
+                    d[j] = true;
+                    assert!(any_set(&d), "{n} {i} {j}");
+                    assert_eq!(first_set(&d), d.iter().position(|&x| x), "{n} {i} {j}");
+                    assert_eq!(last_set(&d), d.iter().rposition(|&x| x), "{n} {i} {j}");
+                }
+            }
+        }
     }
 
     #[test]
