@@ -1337,13 +1337,14 @@ fn write_reports(
         );
     }
     let f = out.join("summary.png");
-    crate::plot::probs_png(
+    crate::plot::series_png(
         &f,
         &x,
         &ids,
         &series,
         &[],
-        "Perception benchmark per scene (x: scene index)",
+        "Perception benchmark per scene",
+        ("scene index", "share of the scene's objects"),
     )
     .map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
     Ok(())

@@ -849,12 +849,26 @@ pub fn probs_png(
     events: &[(f64, String)],
     title: &str,
 ) -> Result<(), PlotError> {
+    series_png(path, t, ids, series, events, title, ("time (s)", "probability"))
+}
+
+/// [`probs_png`] with other axis labels `(x, y)` (the same `0..1` y range), e.g. shares per
+/// benchmark scene.
+pub fn series_png(
+    path: &Path,
+    t: &[f64],
+    ids: &[String],
+    series: &[Vec<f64>],
+    events: &[(f64, String)],
+    title: &str,
+    axes: (&str, &str),
+) -> Result<(), PlotError> {
     ensure_font(path)?;
     let (w, h) = PROBS_SIZE;
     let mut buf = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        draw_probs(&root, t, ids, series, events, title).map_err(|e| draw_err(path, e))?;
+        draw_probs(&root, t, ids, series, events, title, axes).map_err(|e| draw_err(path, e))?;
         root.present().map_err(|e| draw_err(path, e))?;
     }
     write_png(path, &buf, (w, h))
@@ -867,6 +881,7 @@ fn draw_probs<DB: DrawingBackend>(
     series: &[Vec<f64>],
     events: &[(f64, String)],
     title: &str,
+    axes: (&str, &str),
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let (width, _) = root.dim_in_pixel();
@@ -953,8 +968,8 @@ fn draw_probs<DB: DrawingBackend>(
         .bold_line_style(RGBColor(220, 220, 220))
         .label_style(font(14))
         .axis_desc_style(font(17))
-        .x_desc("time (s)")
-        .y_desc("probability")
+        .x_desc(axes.0)
+        .y_desc(axes.1)
         .draw()
         .map_err(e)?;
     let (plot_w, plot_h) = chart.plotting_area().dim_in_pixel();
