@@ -849,7 +849,15 @@ pub fn probs_png(
     events: &[(f64, String)],
     title: &str,
 ) -> Result<(), PlotError> {
-    series_png(path, t, ids, series, events, title, ("time (s)", "probability"))
+    series_png(
+        path,
+        t,
+        ids,
+        series,
+        events,
+        title,
+        ("time (s)", "probability"),
+    )
 }
 
 /// [`probs_png`] with other axis labels `(x, y)` (the same `0..1` y range), e.g. shares per

@@ -157,7 +157,10 @@ fn surface_centroid_weights_faces_by_area_not_by_image_area() {
     let px = visible_centroids(&scene, &cam).unwrap()[1].unwrap();
     let wx = x - 0.5 * s * 0.5 / (0.5 + 0.75f64.sqrt());
     assert!((px[0] - wx).abs() < 1e-3, "{px:?}: x {wx}");
-    assert!(px[2] > area[2] + 2e-3, "the pixel mean sits higher: {px:?} vs {area:?}");
+    assert!(
+        px[2] > area[2] + 2e-3,
+        "the pixel mean sits higher: {px:?} vs {area:?}"
+    );
 }
 
 fn tabletop() -> Scene {
