@@ -80,25 +80,12 @@ impl Voxels {
             offsets: vec![0],
             input_len: points.len(),
         };
-        let mut start = 0;
-        while start < keyed.len() {
-            let key = keyed[start].0;
-            let mut end = start;
-            let mut sum = [0.0f64; 3];
-            while end < keyed.len() && keyed[end].0 == key {
-                let p = points[keyed[end].1];
-                sum[0] += p[0];
-                sum[1] += p[1];
-                sum[2] += p[2];
-                out.members.push(keyed[end].1);
-                end += 1;
-            }
-            let n = (end - start) as f64;
-            out.points.push([sum[0] / n, sum[1] / n, sum[2] / n]);
+        for_each_voxel(points, &keyed, |key, mean, run| {
+            out.members.extend(run.iter().map(|&(_, i)| i));
+            out.points.push(mean);
             out.keys.push(key);
-            out.offsets.push(end);
-            start = end;
-        }
+            out.offsets.push(out.members.len());
+        });
         Ok(out)
     }
 
@@ -240,23 +227,28 @@ pub fn voxel_downsample(points: &[[f64; 3]], leaf: f64) -> Vec<[f64; 3]> {
     // The means of `Voxels::new`, summed in the same (key, index) order, without the members.
     let keyed = sorted_keys(points, leaf);
     let mut out = Vec::new();
-    let mut start = 0;
-    while start < keyed.len() {
-        let key = keyed[start].0;
-        let mut end = start;
+    for_each_voxel(points, &keyed, |_, mean, _| out.push(mean));
+    out
+}
+
+/// Walks the runs of equal keys of `keyed` (sorted by key, then index) and calls `f` with each
+/// voxel's key, the mean of its points (summed in index order) and its run of `keyed`.
+fn for_each_voxel(
+    points: &[[f64; 3]],
+    keyed: &[([i64; 3], usize)],
+    mut f: impl FnMut([i64; 3], [f64; 3], &[([i64; 3], usize)]),
+) {
+    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
         let mut sum = [0.0f64; 3];
-        while end < keyed.len() && keyed[end].0 == key {
-            let p = points[keyed[end].1];
+        for &(_, i) in run {
+            let p = points[i];
             sum[0] += p[0];
             sum[1] += p[1];
             sum[2] += p[2];
-            end += 1;
         }
-        let n = (end - start) as f64;
-        out.push([sum[0] / n, sum[1] / n, sum[2] / n]);
-        start = end;
+        let n = run.len() as f64;
+        f(run[0].0, [sum[0] / n, sum[1] / n, sum[2] / n], run);
     }
-    out
 }
 
 #[cfg(test)]

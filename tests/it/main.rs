@@ -34,6 +34,26 @@ pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Runs the perception stages of `config` (the built-in pipeline when `None`), the pooling and
+/// what it reads, on one rendered frame seen by `camera`.
+pub fn perceive_frame(
+    frame: &guider_render::Rendered,
+    camera: &guider_render::Camera,
+    config: Option<&std::path::Path>,
+) -> guider_core::Pipeline {
+    let mut plan = guider::commands::load_plan(config).unwrap();
+    let pool = plan.stage_index("pool").unwrap();
+    plan.retain_upstream_of(&[pool]);
+    let snap = std::sync::Arc::new(guider_core::perception::Snapshot {
+        t_ns: 0,
+        rgb: frame.rgb.clone(),
+        depth: frame.depth.clone(),
+        intrinsics: camera.intrinsics,
+        pose: camera.pose,
+    });
+    guider::perceive::run_snapshot(plan, snap).unwrap()
+}
+
 /// Simulates short T1 trials (images downscaled 4×) for participants 1 and 5 into `dir`
 /// (`P<k>_T1.mcap`).
 pub fn short_trials(dir: &std::path::Path) {

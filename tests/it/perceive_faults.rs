@@ -7,9 +7,8 @@
 //! fraction of the rendered depth pixels is set to 0 (no reading).
 
 use std::path::Path;
-use std::sync::Arc;
 
-use guider_core::perception::{Detections, Instances, Snapshot};
+use guider_core::perception::{Detections, Instances};
 use guider_core::Output;
 use guider_render::{
     d435i_640x480, look_at, render, visible_centroids, Camera, CompoundPart, DepthImage,
@@ -64,17 +63,8 @@ fn perceive_with(
 ) -> (Rendered, guider_core::Pipeline) {
     let mut r = render(scene, cam, noise, 7).unwrap();
     drop_out(&mut r.depth, fraction, 3);
-    let mut plan = guider::commands::load_plan(config).unwrap();
-    let pool = plan.stage_index("pool").unwrap();
-    plan.retain_upstream_of(&[pool]);
-    let snap = Arc::new(Snapshot {
-        t_ns: 0,
-        rgb: r.rgb.clone(),
-        depth: r.depth.clone(),
-        intrinsics: cam.intrinsics,
-        pose: cam.pose,
-    });
-    (r, guider::perceive::run_snapshot(plan, snap).unwrap())
+    let p = crate::perceive_frame(&r, cam, config);
+    (r, p)
 }
 
 fn detections(p: &guider_core::Pipeline) -> Detections {

@@ -5,9 +5,7 @@
 //! missed on `perception-bench --scenes 30 --seed 7`). With `member = "surface"` the prompt is
 //! the nearest member on the surface that holds most of the cluster's members: the ring itself.
 
-use std::sync::Arc;
-
-use guider_core::perception::{Detections, Snapshot};
+use guider_core::perception::Detections;
 use guider_core::Output;
 use guider_render::random_scene::{generate, scene_seed, SceneGenConfig};
 use guider_render::render;
@@ -20,17 +18,7 @@ fn best_iou(bench: u64, index: u64, name: &str) -> f64 {
     let r = render(&g.scene, &g.camera, &g.noise, g.noise_seed).unwrap();
     let label = g.objects.iter().find(|o| o.name == name).unwrap().label;
     let truth: Vec<bool> = r.labels.iter().map(|&l| l == label).collect();
-    let mut plan = guider::commands::load_plan(None).unwrap();
-    let pool = plan.stage_index("pool").unwrap();
-    plan.retain_upstream_of(&[pool]);
-    let snap = Arc::new(Snapshot {
-        t_ns: 0,
-        rgb: r.rgb.clone(),
-        depth: r.depth.clone(),
-        intrinsics: g.camera.intrinsics,
-        pose: g.camera.pose,
-    });
-    let p = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let p = crate::perceive_frame(&r, &g.camera, None);
     let h = p.handle(p.plan().stage_index("pool").unwrap());
     let Output::Detections(d) = h.output() else {
         panic!("pool gives no object list")

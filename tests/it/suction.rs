@@ -8,9 +8,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Arc;
 
-use guider_core::perception::Snapshot;
 use guider_core::Output;
 
 use guider_cues::bbox_feasibility::{bbox_check, BboxConfig};
@@ -142,18 +140,7 @@ type Perceived = (String, f64, BTreeMap<String, Option<bool>>);
 /// Runs the perception stages of `config` (the built-in one when `None`) on the rendered scene.
 fn perceive(config: Option<&Path>) -> (Scene, Camera, guider_core::Pipeline) {
     let (s, cam, r) = rendered();
-    let mut plan = guider::commands::load_plan(config).unwrap();
-    // Only perception: the pooling stage and what it reads.
-    let pool = plan.stage_index("pool").unwrap();
-    plan.retain_upstream_of(&[pool]);
-    let snap = Arc::new(Snapshot {
-        t_ns: 0,
-        rgb: r.rgb,
-        depth: r.depth,
-        intrinsics: cam.intrinsics,
-        pose: cam.pose,
-    });
-    let pipeline = guider::perceive::run_snapshot(plan, snap).unwrap();
+    let pipeline = crate::perceive_frame(&r, &cam, config);
     (s, cam, pipeline)
 }
 
