@@ -269,3 +269,35 @@ fn one_thread_and_two_give_the_same_clusters() {
     let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&a.objects), bits(&b.objects));
 }
+
+/// The same claim on scenes this test did not build: the perception benchmark's catalogue scenes
+/// (development seed 7, scenes 0–2) with the RealSense faults (drop-outs, stereo shadow, flying
+/// pixels), each perceived from its pose and from the pose moved by 1e-9 m and 1e-9 rad: the
+/// object count is the same and no object centroid moves by 1 mm.
+#[test]
+fn benchmark_scenes_with_sensor_faults_keep_their_objects_under_a_rounding_sized_pose_change() {
+    use guider_render::random_scene::{generate, scene_seed, SceneGenConfig};
+    for index in 0..3 {
+        let g = generate(scene_seed(7, index), &SceneGenConfig::default()).unwrap();
+        let r = render(&g.scene, &g.camera, &g.noise, g.noise_seed).unwrap();
+        let snap = |pose: Pose| {
+            Arc::new(Snapshot {
+                t_ns: 0,
+                rgb: r.rgb.clone(),
+                depth: r.depth.clone(),
+                intrinsics: g.camera.intrinsics,
+                pose,
+            })
+        };
+        let base = run(snap(g.camera.pose), "");
+        assert!(!base.objects.is_empty(), "scene {index}: no object");
+        let moved = run(snap(perturbed(&g.camera.pose, 1e-9, 1e-9)), "");
+        assert_eq!(
+            base.objects.len(),
+            moved.objects.len(),
+            "scene {index}: object count changed"
+        );
+        let s = centroid_shift(&base.objects, &moved.objects);
+        assert!(s < 1e-3, "scene {index}: an object centroid moved {s} m");
+    }
+}
