@@ -117,6 +117,26 @@ fn scene_of(rec: &Recording) -> (Vec<Region>, Vec<(String, [f64; 3])>) {
     (regions, objects)
 }
 
+/// Where a recording comes from: the scene message's `participant`, `task`, `seed`, `world`
+/// and `style` (a simulated trial's identity), as strings; empty for a recording without them.
+pub fn provenance_of(rec: &Recording) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    if let Some(scene) = rec.scene() {
+        for k in ["participant", "task", "seed", "world", "style"] {
+            match &scene[k] {
+                serde_json::Value::String(s) => {
+                    out.insert(k.to_string(), s.clone());
+                }
+                serde_json::Value::Number(n) => {
+                    out.insert(k.to_string(), n.to_string());
+                }
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
 /// Nearest pairs first, one to one, within `radius`: perceived index → true index.
 pub fn match_objects(
     perceived: &[[f64; 3]],
@@ -237,7 +257,16 @@ pub fn replay_plan(
         .ok_or_else(|| CliError::Usage(format!("{}: no map", trial.display())))?;
     let map_ctx = MapContext::new(grid, plan.map.object_max_extent);
     let (scene_regions, truth_objects) = scene_of(&rec);
+    // GUIDER's readout regions and the baselines' goals are separate keys; both default to the
+    // regions the recording names.
     let regions = if plan.regions.is_empty() {
+        scene_regions.clone()
+    } else {
+        plan.regions.clone()
+    };
+    let goals = if !plan.goals.is_empty() {
+        plan.goals.clone()
+    } else if !scene_regions.is_empty() {
         scene_regions
     } else {
         plan.regions.clone()
@@ -245,6 +274,8 @@ pub fn replay_plan(
     let streams = streams_of(&rec, trial)?;
     let mut pipeline = Pipeline::new(plan);
     pipeline.set_regions(regions.clone());
+    pipeline.set_goals(goals);
+    pipeline.set_provenance(provenance_of(&rec));
     pipeline
         .setup(Some(&map_ctx), None)
         .map_err(|e| CliError::Run(e.to_string()))?;

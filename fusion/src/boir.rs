@@ -944,8 +944,9 @@ impl BoirFilter {
 }
 
 /// `nav.boir`: [`BoirFilter`] behind the [`guider_core::BeliefLayer`] trait, a navigation
-/// predictor scored beside GUIDER (`[readout.compare]`). The goals are the run's regions (the
-/// config's `[readout] regions`, or a recording's); the distance fields are computed at setup;
+/// predictor scored beside GUIDER (`[readout.compare]`). The goals are the run's goals (the
+/// config's `[readout] goals`, or a recording's regions), kept apart from GUIDER's readout
+/// regions; the distance fields are computed at setup;
 /// each firing (its trigger sets the rate: 4 Hz in `configs/guider.toml`) updates the filter
 /// from the latest odometry sample, with the sample's yaw (or the direction of travel when the
 /// source gives no yaw). The belief ranks the regions by name.
@@ -961,12 +962,12 @@ impl guider_core::BeliefLayer for BoirLayer {
         ctx: &guider_core::SetupContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         let map = ctx.require_map()?;
-        if ctx.regions.is_empty() {
+        if ctx.goals.is_empty() {
             return Err(guider_core::StageError::msg(
-                "needs the regions to rank (`[readout] regions`, or a recording's labels)",
+                "needs the goals to rank (`[readout] goals`, or a recording's regions)",
             ));
         }
-        let goals: Vec<BoirGoal> = ctx.regions.iter().map(BoirGoal::from_region).collect();
+        let goals: Vec<BoirGoal> = ctx.goals.iter().map(BoirGoal::from_region).collect();
         let filter = BoirFilter::new(self.config.clone(), &map.grid, &goals)
             .map_err(|e| guider_core::StageError::msg(e.to_string()))?;
         self.belief = guider_core::ObjectBelief {

@@ -117,6 +117,10 @@ pub struct Plan {
     pub detections: Option<usize>,
     /// Regions of interest for the area readout, in config order.
     pub regions: Vec<Region>,
+    /// The goals the compared predictors rank (`[readout] goals`), in config order; kept apart
+    /// from [`regions`](Self::regions) so that a baseline's goals and GUIDER's readout regions can
+    /// differ.
+    pub goals: Vec<Region>,
     /// The `[input]` table: how the program reading the observations finds them (topic names,
     /// frames of a recording). The core does not interpret it.
     pub input: Section,
@@ -239,6 +243,7 @@ impl Plan {
             objects: self.objects,
             detections: self.detections,
             regions: self.regions.clone(),
+            goals: self.goals.clone(),
             input: self.input.clone(),
             compare: self.compare.clone(),
         })
@@ -794,6 +799,8 @@ struct ReadoutCfg {
     detections: Option<String>,
     #[serde(default)]
     regions: Vec<RegionCfg>,
+    #[serde(default)]
+    goals: Vec<RegionCfg>,
     /// method name → `{ stage = "...", phase = "navigation" | "manipulation" }`.
     #[serde(default)]
     compare: BTreeMap<String, CompareCfg>,
@@ -813,6 +820,43 @@ struct RegionCfg {
     #[serde(rename = "box")]
     bbox: Option<[f64; 4]>,
     polygon: Option<Vec<[f64; 2]>>,
+}
+
+/// The regions of a `[readout]` list (`regions` or `goals`), checked.
+fn regions_of(cx: &Ctx<'_>, list: &str, cfg: &[RegionCfg]) -> Result<Vec<Region>, ConfigError> {
+    let mut regions = Vec::new();
+    for (i, r) in cfg.iter().enumerate() {
+        let key = format!("{list}[{i}]");
+        let shape = match (&r.bbox, &r.polygon) {
+            (Some(b), None) => {
+                if !(b.iter().all(|v| v.is_finite()) && b[0] < b[2] && b[1] < b[3]) {
+                    return Err(cx.err(format!("{key}.box"), "expected finite [x_min, y_min, x_max, y_max] with x_min < x_max and y_min < y_max"));
+                }
+                Shape::Box(*b)
+            }
+            (None, Some(p)) => {
+                if p.len() < 3 || !p.iter().flatten().all(|v| v.is_finite()) {
+                    return Err(cx.err(
+                        format!("{key}.polygon"),
+                        "expected at least 3 finite [x, y] vertices",
+                    ));
+                }
+                Shape::Polygon(p.clone())
+            }
+            _ => return Err(cx.err(key, "give exactly one of `box` or `polygon`")),
+        };
+        if regions.iter().any(|q: &Region| q.name == r.name) {
+            return Err(cx.err(
+                format!("{key}.name"),
+                format!("region name `{}` is used twice", r.name),
+            ));
+        }
+        regions.push(Region {
+            name: r.name.clone(),
+            shape,
+        });
+    }
+    Ok(regions)
 }
 
 fn section<T: serde::de::DeserializeOwned>(
@@ -910,38 +954,8 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         .check("object_max_extent", map.object_max_extent)
         .map_err(|e| cx.param("map", e))?;
     let readout: ReadoutCfg = section(&cx, &mut top, "readout")?;
-    let mut regions = Vec::new();
-    for (i, r) in readout.regions.iter().enumerate() {
-        let key = format!("readout.regions[{i}]");
-        let shape = match (&r.bbox, &r.polygon) {
-            (Some(b), None) => {
-                if !(b.iter().all(|v| v.is_finite()) && b[0] < b[2] && b[1] < b[3]) {
-                    return Err(cx.err(format!("{key}.box"), "expected finite [x_min, y_min, x_max, y_max] with x_min < x_max and y_min < y_max"));
-                }
-                Shape::Box(*b)
-            }
-            (None, Some(p)) => {
-                if p.len() < 3 || !p.iter().flatten().all(|v| v.is_finite()) {
-                    return Err(cx.err(
-                        format!("{key}.polygon"),
-                        "expected at least 3 finite [x, y] vertices",
-                    ));
-                }
-                Shape::Polygon(p.clone())
-            }
-            _ => return Err(cx.err(key, "give exactly one of `box` or `polygon`")),
-        };
-        if regions.iter().any(|q: &Region| q.name == r.name) {
-            return Err(cx.err(
-                format!("{key}.name"),
-                format!("region name `{}` is used twice", r.name),
-            ));
-        }
-        regions.push(Region {
-            name: r.name.clone(),
-            shape,
-        });
-    }
+    let regions = regions_of(&cx, "readout.regions", &readout.regions)?;
+    let goals = regions_of(&cx, "readout.goals", &readout.goals)?;
 
     // Events: built-ins, then configured ones in name order.
     let mut events = vec![
@@ -1466,6 +1480,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         objects,
         detections,
         regions,
+        goals,
         input,
         compare,
     })

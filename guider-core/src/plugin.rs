@@ -21,6 +21,15 @@ pub struct SetupContext<'a> {
     /// The regions of interest (the config's `[readout] regions`, or those a recording names);
     /// empty when there are none.
     pub regions: &'a [crate::region::Region],
+    /// The goals that compared predictors rank (the config's `[readout] goals`, else the regions a
+    /// recording names): kept apart from [`regions`](Self::regions) so that one can change
+    /// without the other (issue 14).
+    pub goals: &'a [crate::region::Region],
+    /// Where the run's observations come from, as `key → value` pairs the program reading them
+    /// fills (a simulated trial's `participant`, `task`, `seed`, `world`); empty when unknown. A
+    /// stage may refuse to run on data it must not see (a learned model on its own training
+    /// trials).
+    pub provenance: &'a std::collections::BTreeMap<String, String>,
     /// The base tick Δt (ns).
     pub dt_ns: i64,
 }

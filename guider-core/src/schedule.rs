@@ -52,6 +52,10 @@ pub struct Pipeline {
     fired: Vec<bool>,
     /// The regions handed to the stages at setup (the plan's unless replaced).
     regions: Vec<crate::region::Region>,
+    /// The goals handed to the stages at setup (the plan's unless replaced).
+    goals: Vec<crate::region::Region>,
+    /// The provenance handed to the stages at setup.
+    provenance: std::collections::BTreeMap<String, String>,
     /// Per stage: (calls, total wall time), kept only when profiling is on.
     profile: Option<Vec<(u64, std::time::Duration)>>,
     /// Per stage: every stage its inputs may be built from (its ancestors, sorted).
@@ -108,6 +112,13 @@ impl Pipeline {
         }
         Self {
             regions: plan.regions.clone(),
+            // Without `[readout] goals` the predictors rank the readout regions.
+            goals: if plan.goals.is_empty() {
+                plan.regions.clone()
+            } else {
+                plan.goals.clone()
+            },
+            provenance: std::collections::BTreeMap::new(),
             plan,
             fired: vec![false; n],
             profile: None,
@@ -120,6 +131,19 @@ impl Pipeline {
     /// when the config has none).
     pub fn set_regions(&mut self, regions: Vec<crate::region::Region>) {
         self.regions = regions;
+    }
+
+    /// Replaces the goals the compared predictors receive at setup (e.g. a recording's regions,
+    /// when the config names no `[readout] goals`).
+    pub fn set_goals(&mut self, goals: Vec<crate::region::Region>) {
+        self.goals = goals;
+    }
+
+    /// Sets where the observations come from (see [`SetupContext::provenance`]).
+    ///
+    /// [`SetupContext::provenance`]: crate::SetupContext::provenance
+    pub fn set_provenance(&mut self, provenance: std::collections::BTreeMap<String, String>) {
+        self.provenance = provenance;
     }
 
     /// Turns per-stage wall-time measurement on or off (off by default). The times are for
@@ -165,6 +189,8 @@ impl Pipeline {
             map,
             objects,
             regions: &self.regions,
+            goals: &self.goals,
+            provenance: &self.provenance,
             dt_ns: self.plan.dt_ns,
         };
         for s in &mut self.plan.stages {
