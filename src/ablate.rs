@@ -137,6 +137,17 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
             arms.push(arm(var.name, var.plan)?);
         }
     }
+    // One reading of the metrics for every arm: the base's `[metrics]`.
+    let cfg = crate::metrics::MetricsConfig::from_plan(&fresh(&arms[0])?)?;
+    for a in &arms[1..] {
+        let plan = fresh(a)?;
+        if crate::metrics::MetricsConfig::from_plan(&plan)? != cfg {
+            return Err(CliError::Usage(format!(
+                "{}: key `metrics`: differs from the base's; every arm of an ablation is scored with the base config's [metrics]",
+                plan.source.display()
+            )));
+        }
+    }
     std::fs::create_dir_all(args.out).map_err(out_err(args.out))?;
 
     // 1. Read each trial once per distinct `[input]`.
@@ -203,7 +214,6 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     };
 
     // 3. Every arm over every trial.
-    let cfg = crate::metrics::MetricsConfig::default();
     let rows: Vec<Vec<TrialRow>> = jobs
         .par_iter()
         .map(|&(k, t)| -> Result<Vec<TrialRow>, CliError> {
@@ -218,12 +228,13 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
                 .scene()
                 .cloned()
                 .unwrap_or(serde_json::Value::Null);
+            // GUIDER only, under the configured label switch.
             let scored: Vec<_> = score(&r, &cfg)
                 .into_iter()
-                .filter(|s| s.method == "guider")
+                .filter(|s| s.method == "guider" && s.labels == cfg.label_switch)
                 .collect();
             bar.inc(1);
-            let mut rows = trial_rows(&files[t], &scene, &scored);
+            let mut rows = trial_rows(&files[t], &scene, &scored, &cfg);
             for row in &mut rows {
                 row.method = arms[k].name.clone();
             }
@@ -241,20 +252,13 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
     }
 
     // 4. Per-trial rows of every arm.
-    let mut csv =
-        String::from("variant,participant,task,phase,rtcp_s,stability_pct,correct_at_end\n");
+    let mut csv = format!("variant,{}\n", crate::evaluate::TRIALS_HEADER);
     for rows in &per_arm {
         for r in rows {
-            csv += &format!(
-                "{},{},{},{},{},{},{}\n",
-                r.method,
-                r.participant,
-                r.task,
-                r.phase,
-                r.rtcp_s,
-                r.stability_pct,
-                r.correct_at_end
-            );
+            // The method column repeats GUIDER's name; the variant is the arm.
+            let mut g = r.clone();
+            g.method = "guider".into();
+            csv += &format!("{},{}\n", csv_name(&r.method), crate::evaluate::trial_fields(&g));
         }
     }
     let f = args.out.join("trials.csv");
@@ -276,7 +280,7 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
             r.method = BASE.into();
             r
         }));
-        for s in summarise_against(&rows, "guider") {
+        for s in summarise_against(&rows, "guider", &cfg) {
             let of = |m: &str| -> Vec<&TrialRow> {
                 rows.iter()
                     .filter(|r| {
@@ -286,9 +290,14 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
                     })
                     .collect()
             };
-            let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric);
-            let seed =
-                args.seed ^ fnv1a(&format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric));
+            let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric, s.reading);
+            // The configured reading keeps the seed it had before readings were added.
+            let key = if s.is_configured(&cfg) {
+                format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric)
+            } else {
+                format!("{}|{}|{}|{}|{}", a.name, s.task, s.phase, s.metric, s.reading)
+            };
+            let seed = args.seed ^ fnv1a(&key);
             let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();
             table.push(AblationRow {
                 variant: a.name.clone(),

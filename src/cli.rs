@@ -189,6 +189,9 @@ enum Command {
         /// Study seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Simulated participants (each does T1–T5); the paper had 5.
+        #[arg(long, default_value_t = 5)]
+        participants: u32,
     },
     /// Summarise a recording (one .mcap file or a rosbag2 folder): topics, types, counts, duration, labels.
     Inspect {
@@ -349,9 +352,14 @@ fn run(cli: Cli) -> ExitCode {
             seed: *seed,
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }),
-        Command::Study { out, seed } => crate::evaluate::study(
+        Command::Study {
+            out,
+            seed,
+            participants,
+        } => crate::evaluate::study(
             out,
             *seed,
+            *participants,
             std::io::IsTerminal::is_terminal(&std::io::stderr()),
         ),
         Command::Replay { trial, config, out } => {

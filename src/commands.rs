@@ -98,7 +98,7 @@ pub fn progress_bar(len: usize, what: &str, unit: &str, show: bool) -> indicatif
 /// Loads a config file, or the built-in default when `None`.
 pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
     let reg = registry()?;
-    Ok(match config {
+    let plan = match config {
         Some(p) => load_config(p, reg)?,
         // The built-in config's relative paths (its tool files) resolve against the source
         // tree's `configs/`, where the text came from, so that it runs from any working folder.
@@ -107,7 +107,10 @@ pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/guider.toml (built in)"),
             reg,
         )?,
-    })
+    };
+    // The program sections this binary reads are checked with the rest of the file.
+    crate::metrics::MetricsConfig::from_plan(&plan)?;
+    Ok(plan)
 }
 
 /// `guider check CONFIG [--print-plan]`: the text to print on success.

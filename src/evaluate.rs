@@ -10,9 +10,11 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::commands::{out_err, CliError};
+use crate::metrics::{LabelSwitch, MetricsConfig, PhaseScores, RtcpReading, StabilityStart};
 use crate::replay::{replay, score, write_outputs, Scored};
 
-/// One row of `trials.csv`.
+/// One row of `trials.csv`: one method's scores on one phase of one trial, under one label
+/// switch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialRow {
     /// `P1`, `P2`, ...
@@ -23,12 +25,29 @@ pub struct TrialRow {
     pub phase: &'static str,
     /// `guider`, `boir`, `forecast`, ...
     pub method: String,
-    /// RTCP (s).
+    /// When the ground truth switches targets: `cue` or `reaction`.
+    pub labels: &'static str,
+    /// RTCP (s) under the configured reading.
     pub rtcp_s: f64,
-    /// Prediction stability (%).
+    /// Prediction stability (%) under the configured clock.
     pub stability_pct: f64,
     /// Correct at contact / at the grasp command.
     pub correct_at_end: bool,
+    /// Every reading.
+    pub scores: PhaseScores,
+}
+
+impl TrialRow {
+    /// The value of `metric` (`rtcp_s` or `stability_pct`) under `reading` (a
+    /// [`RtcpReading`] or [`StabilityStart`] name).
+    pub fn value(&self, metric: &str, reading: &str) -> f64 {
+        match (metric, reading) {
+            ("rtcp_s", "until_end") => self.scores.rtcp_until_end_s,
+            ("rtcp_s", _) => self.scores.rtcp_first_hold_s,
+            (_, "first_final_target") => self.scores.stability_first_final_target_pct,
+            _ => self.scores.stability_first_correct_pct,
+        }
+    }
 }
 
 /// `P12` → 12, for ordering participants numerically.
@@ -36,7 +55,7 @@ pub fn participant_number(p: &str) -> u64 {
     p.trim_start_matches('P').parse().unwrap_or(u64::MAX)
 }
 
-/// The order of `trials.csv`: participants by number, then task, phase and method.
+/// The order of `trials.csv`: participants by number, then task, phase, method and labels.
 pub fn trial_order(a: &TrialRow, b: &TrialRow) -> std::cmp::Ordering {
     participant_number(&a.participant)
         .cmp(&participant_number(&b.participant))
@@ -44,6 +63,7 @@ pub fn trial_order(a: &TrialRow, b: &TrialRow) -> std::cmp::Ordering {
         .then(a.task.cmp(&b.task))
         .then(a.phase.cmp(b.phase))
         .then(a.method.cmp(&b.method))
+        .then(a.labels.cmp(b.labels))
 }
 
 /// The trials of a folder: every `*.mcap` file, by name.
@@ -69,8 +89,13 @@ pub fn trial_files(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
 }
 
 /// The rows of one scored trial (participant and task from the labels, else from the file name
-/// `P<k>_T<n>.mcap`).
-pub fn trial_rows(path: &Path, rec_scene: &serde_json::Value, scored: &[Scored]) -> Vec<TrialRow> {
+/// `P<k>_T<n>.mcap`), `rtcp_s` and `stability_pct` under `cfg`'s readings.
+pub fn trial_rows(
+    path: &Path,
+    rec_scene: &serde_json::Value,
+    scored: &[Scored],
+    cfg: &MetricsConfig,
+) -> Vec<TrialRow> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -87,17 +112,43 @@ pub fn trial_rows(path: &Path, rec_scene: &serde_json::Value, scored: &[Scored])
     scored
         .iter()
         .filter_map(|s| {
-            s.metrics.as_ref().ok().map(|m| TrialRow {
+            s.scores.as_ref().ok().map(|m| TrialRow {
                 participant: participant.clone(),
                 task: task.clone(),
                 phase: s.phase.name(),
                 method: s.method.clone(),
-                rtcp_s: m.rtcp_s,
-                stability_pct: m.stability_pct,
+                labels: s.labels.name(),
+                rtcp_s: m.rtcp(cfg.rtcp_reading),
+                stability_pct: m.stability(cfg.stability_from),
                 correct_at_end: m.correct_at_end,
+                scores: *m,
             })
         })
         .collect()
+}
+
+/// The header of `trials.csv` (after an optional leading column).
+pub const TRIALS_HEADER: &str = "participant,task,phase,method,labels,rtcp_s,stability_pct,correct_at_end,rtcp_first_hold_s,rtcp_until_end_s,stability_first_correct_pct,stability_first_final_target_pct,tied_pct";
+
+/// A row of `trials.csv` as its comma-separated fields (no newline).
+pub fn trial_fields(r: &TrialRow) -> String {
+    let m = &r.scores;
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        r.participant,
+        r.task,
+        r.phase,
+        r.method,
+        r.labels,
+        r.rtcp_s,
+        r.stability_pct,
+        r.correct_at_end,
+        m.rtcp_first_hold_s,
+        m.rtcp_until_end_s,
+        m.stability_first_correct_pct,
+        m.stability_first_final_target_pct,
+        m.tied_pct
+    )
 }
 
 /// Evaluates every trial of `trials` with `config`; writes `out/trials.csv`, `out/summary.csv`,
@@ -110,10 +161,10 @@ pub fn evaluate(
 ) -> Result<String, CliError> {
     let files = trial_files(trials)?;
     // Fail on a bad config before any work.
-    crate::commands::load_plan(config)?;
+    let plan = crate::commands::load_plan(config)?;
+    let cfg = MetricsConfig::from_plan(&plan)?;
     std::fs::create_dir_all(out.join("trials")).map_err(out_err(out))?;
     let bar = crate::commands::progress_bar(files.len(), "evaluate", "trials", progress);
-    let cfg = crate::metrics::MetricsConfig::default();
     let results: Vec<Result<Vec<TrialRow>, CliError>> = files
         .par_iter()
         .map(|f| {
@@ -122,7 +173,7 @@ pub fn evaluate(
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            write_outputs(&r, &out.join("trials").join(&stem))?;
+            write_outputs(&r, &out.join("trials").join(&stem), &cfg)?;
             let scored = score(&r, &cfg);
             let scene = r
                 .recording
@@ -130,7 +181,7 @@ pub fn evaluate(
                 .cloned()
                 .unwrap_or(serde_json::Value::Null);
             bar.inc(1);
-            Ok(trial_rows(f, &scene, &scored))
+            Ok(trial_rows(f, &scene, &scored, &cfg))
         })
         .collect();
     bar.finish_and_clear();
@@ -139,24 +190,20 @@ pub fn evaluate(
         rows.extend(r?);
     }
     rows.sort_by(trial_order);
-    let mut csv =
-        String::from("participant,task,phase,method,rtcp_s,stability_pct,correct_at_end\n");
+    let mut csv = format!("{TRIALS_HEADER}\n");
     for r in &rows {
-        csv += &format!(
-            "{},{},{},{},{},{},{}\n",
-            r.participant, r.task, r.phase, r.method, r.rtcp_s, r.stability_pct, r.correct_at_end
-        );
+        csv += &format!("{}\n", trial_fields(r));
     }
     let f = out.join("trials.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
-    let summary = summarise(&rows);
+    let summary = summarise(&rows, &cfg);
     let mut csv = format!("{SUMMARY_HEADER}\n");
     for s in &summary {
         csv += &format!("{}\n", summary_fields(s));
     }
     let f = out.join("summary.csv");
     std::fs::write(&f, csv).map_err(out_err(&f))?;
-    let table = table_md(&summary, &rows);
+    let table = table_md(&summary, &rows, &cfg);
     let f = out.join("table.md");
     std::fs::write(&f, &table).map_err(out_err(&f))?;
     Ok(table)
@@ -164,17 +211,19 @@ pub fn evaluate(
 
 /// The header of `summary.csv`.
 pub const SUMMARY_HEADER: &str =
-    "task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs";
+    "task,phase,metric,reading,labels,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs";
 
 /// A row of `summary.csv` as its comma-separated fields (no newline); an absent statistic is
 /// an empty field.
 pub fn summary_fields(s: &SummaryRow) -> String {
     let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         s.task,
         s.phase,
         s.metric,
+        s.reading,
+        s.labels,
         s.method_a,
         s.method_b,
         s.a.median,
@@ -197,6 +246,11 @@ pub struct SummaryRow {
     pub phase: &'static str,
     /// `rtcp_s` or `stability_pct`.
     pub metric: &'static str,
+    /// The metric's reading: `first_hold` / `until_end` (RTCP), `first_correct` /
+    /// `first_final_target` (stability).
+    pub reading: &'static str,
+    /// When the ground truth switches targets: `cue` or `reaction`.
+    pub labels: &'static str,
     /// `guider`.
     pub method_a: String,
     /// The baseline.
@@ -215,21 +269,79 @@ pub struct SummaryRow {
     pub r_bs: Option<f64>,
 }
 
-/// Per task and pooled, per phase, per metric: GUIDER against each other method of that phase,
-/// paired by (participant, task).
-pub fn summarise(rows: &[TrialRow]) -> Vec<SummaryRow> {
-    summarise_against(rows, "guider")
+impl SummaryRow {
+    /// Whether the row is under the configured readings and label switch.
+    pub fn is_configured(&self, cfg: &MetricsConfig) -> bool {
+        self.labels == cfg.label_switch.name()
+            && (self.reading == cfg.rtcp_reading.name()
+                || self.reading == cfg.stability_from.name())
+    }
 }
 
-/// The metric's values of the pairs (same participant and task) of two row sets, in `a` order.
-pub fn paired_values(a: &[&TrialRow], b: &[&TrialRow], metric: &str) -> (Vec<f64>, Vec<f64>) {
-    let val = |r: &TrialRow| {
-        if metric == "rtcp_s" {
-            r.rtcp_s
+/// The readings of a metric, the configured one first.
+fn readings_of(metric: &str, cfg: &MetricsConfig) -> [&'static str; 2] {
+    if metric == "rtcp_s" {
+        let [a, b] = RtcpReading::ALL.map(RtcpReading::name);
+        if cfg.rtcp_reading.name() == a {
+            [a, b]
         } else {
-            r.stability_pct
+            [b, a]
         }
-    };
+    } else {
+        let [a, b] = StabilityStart::ALL.map(StabilityStart::name);
+        if cfg.stability_from.name() == a {
+            [a, b]
+        } else {
+            [b, a]
+        }
+    }
+}
+
+/// The label switches, the configured one first.
+fn labels_in_order(cfg: &MetricsConfig) -> [&'static str; 2] {
+    let [a, b] = LabelSwitch::ALL.map(LabelSwitch::name);
+    if cfg.label_switch.name() == a {
+        [a, b]
+    } else {
+        [b, a]
+    }
+}
+
+/// Per task and pooled, per phase, per label switch, metric and reading (the configured ones
+/// first): GUIDER against each other method of that phase, paired by (participant, task); then
+/// each of GUIDER's alternative readouts (`guider@…` methods) against the baselines.
+pub fn summarise(rows: &[TrialRow], cfg: &MetricsConfig) -> Vec<SummaryRow> {
+    let mut out = summarise_against(rows, "guider", cfg);
+    let mut readings: Vec<&str> = rows
+        .iter()
+        .map(|r| r.method.as_str())
+        .filter(|m| is_guider_reading(m))
+        .collect();
+    readings.sort();
+    readings.dedup();
+    for m in readings {
+        out.extend(
+            summarise_against(rows, m, cfg)
+                .into_iter()
+                .filter(|s| !is_guider_reading(&s.method_b) && s.method_b != "guider"),
+        );
+    }
+    out
+}
+
+/// A method that is one of GUIDER's alternative readouts (`guider@contains`, …).
+pub fn is_guider_reading(method: &str) -> bool {
+    method.starts_with("guider@")
+}
+
+/// The metric's values under a reading of the pairs (same participant and task) of two row
+/// sets, in `a` order.
+pub fn paired_values(
+    a: &[&TrialRow],
+    b: &[&TrialRow],
+    metric: &str,
+    reading: &str,
+) -> (Vec<f64>, Vec<f64>) {
     let mut xa = Vec::new();
     let mut xb = Vec::new();
     for ra in a {
@@ -237,8 +349,8 @@ pub fn paired_values(a: &[&TrialRow], b: &[&TrialRow], metric: &str) -> (Vec<f64
             .iter()
             .find(|rb| rb.participant == ra.participant && rb.task == ra.task)
         {
-            xa.push(val(ra));
-            xb.push(val(rb));
+            xa.push(ra.value(metric, reading));
+            xb.push(rb.value(metric, reading));
         }
     }
     (xa, xb)
@@ -246,55 +358,66 @@ pub fn paired_values(a: &[&TrialRow], b: &[&TrialRow], metric: &str) -> (Vec<f64
 
 /// Like [`summarise`] with `method_a` in GUIDER's place: every other method of a phase is
 /// compared with it.
-pub fn summarise_against(rows: &[TrialRow], method_a: &str) -> Vec<SummaryRow> {
+pub fn summarise_against(rows: &[TrialRow], method_a: &str, cfg: &MetricsConfig) -> Vec<SummaryRow> {
     let mut tasks: Vec<String> = rows.iter().map(|r| r.task.clone()).collect();
     tasks.sort();
     tasks.dedup();
     tasks.push("pooled".into());
     let mut out = Vec::new();
-    for task in &tasks {
-        for phase in ["navigation", "manipulation"] {
-            let of = |m: &str| -> Vec<&TrialRow> {
-                rows.iter()
-                    .filter(|r| {
-                        r.phase == phase && r.method == m && (task == "pooled" || &r.task == task)
-                    })
-                    .collect()
-            };
-            let mut others: Vec<String> = rows
-                .iter()
-                .filter(|r| r.phase == phase && r.method != method_a)
-                .map(|r| r.method.clone())
-                .collect();
-            others.sort();
-            others.dedup();
-            let a_rows = of(method_a);
-            for other in &others {
-                let b_rows = of(other);
-                for metric in ["rtcp_s", "stability_pct"] {
-                    let (a, b) = paired_values(&a_rows, &b_rows, metric);
-                    if a.is_empty() {
-                        continue;
+    for labels in labels_in_order(cfg) {
+        for task in &tasks {
+            for phase in ["navigation", "manipulation"] {
+                let of = |m: &str| -> Vec<&TrialRow> {
+                    rows.iter()
+                        .filter(|r| {
+                            r.phase == phase
+                                && r.labels == labels
+                                && r.method == m
+                                && (task == "pooled" || &r.task == task)
+                        })
+                        .collect()
+                };
+                let mut others: Vec<String> = rows
+                    .iter()
+                    .filter(|r| r.phase == phase && r.method != method_a)
+                    .map(|r| r.method.clone())
+                    .collect();
+                others.sort();
+                others.dedup();
+                let a_rows = of(method_a);
+                for other in &others {
+                    let b_rows = of(other);
+                    for metric in ["rtcp_s", "stability_pct"] {
+                        for reading in readings_of(metric, cfg) {
+                            let (a, b) = paired_values(&a_rows, &b_rows, metric, reading);
+                            if a.is_empty() {
+                                continue;
+                            }
+                            let (ma, mb) = match (
+                                crate::stats::median_mad(&a),
+                                crate::stats::median_mad(&b),
+                            ) {
+                                (Ok(x), Ok(y)) => (x, y),
+                                _ => continue,
+                            };
+                            let test = crate::stats::wilcoxon_signed_rank(&a, &b).ok().flatten();
+                            out.push(SummaryRow {
+                                task: task.clone(),
+                                phase,
+                                metric,
+                                reading,
+                                labels,
+                                method_a: method_a.into(),
+                                method_b: other.clone(),
+                                a: ma,
+                                b: mb,
+                                n: a.len(),
+                                p2: test.as_ref().map(|t| t.p2),
+                                p1: test.as_ref().map(|t| t.p1),
+                                r_bs: test.as_ref().map(|t| t.r_bs),
+                            });
+                        }
                     }
-                    let (ma, mb) =
-                        match (crate::stats::median_mad(&a), crate::stats::median_mad(&b)) {
-                            (Ok(x), Ok(y)) => (x, y),
-                            _ => continue,
-                        };
-                    let test = crate::stats::wilcoxon_signed_rank(&a, &b).ok().flatten();
-                    out.push(SummaryRow {
-                        task: task.clone(),
-                        phase,
-                        metric,
-                        method_a: method_a.into(),
-                        method_b: other.clone(),
-                        a: ma,
-                        b: mb,
-                        n: a.len(),
-                        p2: test.as_ref().map(|t| t.p2),
-                        p1: test.as_ref().map(|t| t.p1),
-                        r_bs: test.as_ref().map(|t| t.r_bs),
-                    });
                 }
             }
         }
@@ -302,93 +425,157 @@ pub fn summarise_against(rows: &[TrialRow], method_a: &str) -> Vec<SummaryRow> {
     out
 }
 
-fn table_md(summary: &[SummaryRow], rows: &[TrialRow]) -> String {
+/// One table of `table.md`: per task and compared method, RTCP and stability of `method_a`
+/// against `method_b` under one RTCP reading, one stability clock and one label switch.
+fn table_block(
+    summary: &[SummaryRow],
+    phase: &str,
+    method_a: &str,
+    keep_b: impl Fn(&str) -> bool,
+    (rtcp, stab, labels): (&str, &str, &str),
+) -> String {
+    let rs: Vec<&SummaryRow> = summary
+        .iter()
+        .filter(|r| {
+            r.phase == phase && r.labels == labels && r.method_a == method_a && keep_b(&r.method_b)
+        })
+        .collect();
+    let mut keys: Vec<(String, String)> = rs
+        .iter()
+        .map(|r| (r.task.clone(), r.method_b.clone()))
+        .collect();
+    keys.dedup();
+    let mut s = String::new();
+    for (task, b) in keys {
+        let get = |metric: &str, reading: &str| {
+            rs.iter().find(|r| {
+                r.task == task && r.method_b == b && r.metric == metric && r.reading == reading
+            })
+        };
+        let cell = |r: Option<&&SummaryRow>| {
+            r.map(|r| {
+                (
+                    format!("{:.1} ± {:.1}", r.a.median, r.a.mad),
+                    format!("{:.1} ± {:.1}", r.b.median, r.b.mad),
+                    match (r.p2, r.p1, r.r_bs) {
+                        (Some(p2), Some(p1), Some(rb)) => format!("{p2:.3} / {p1:.3} / {rb:+.2}"),
+                        _ => "–".into(),
+                    },
+                    r.n,
+                )
+            })
+        };
+        let (Some(rt), Some(st)) = (cell(get("rtcp_s", rtcp)), cell(get("stability_pct", stab)))
+        else {
+            continue;
+        };
+        s += &format!(
+            "| {task} | {b} | {} | {} | {} | {} | {} | {} | {} |\n",
+            rt.3, rt.0, rt.1, rt.2, st.0, st.1, st.2
+        );
+    }
+    if s.is_empty() {
+        return s;
+    }
+    let a = if method_a == "guider" { "GUIDER" } else { method_a };
+    format!(
+        "| task | baseline | n | RTCP {a} | RTCP baseline | p₂ / p₁ / r | stability {a} | stability baseline | p₂ / p₁ / r |\n|---|---|---|---|---|---|---|---|---|\n{s}"
+    )
+}
+
+/// The median of the tied share over a method's rows of a phase (under the configured labels).
+fn tied_line(rows: &[TrialRow], phase: &str, labels: &str) -> String {
+    let mut methods: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.phase == phase && r.labels == labels)
+        .map(|r| r.method.as_str())
+        .collect();
+    methods.sort();
+    methods.dedup();
+    let parts: Vec<String> = methods
+        .iter()
+        .map(|m| {
+            let all: Vec<&TrialRow> = rows
+                .iter()
+                .filter(|r| r.phase == phase && r.labels == labels && r.method == *m)
+                .collect();
+            let ok = all.iter().filter(|r| r.correct_at_end).count();
+            let tied: Vec<f64> = all.iter().map(|r| r.scores.tied_pct).collect();
+            let med = crate::stats::median_mad(&tied).map(|x| x.median).unwrap_or(0.0);
+            format!("{m} {ok}/{} (tied {med:.1} %)", all.len())
+        })
+        .collect();
+    parts.join(", ")
+}
+
+fn table_md(summary: &[SummaryRow], rows: &[TrialRow], cfg: &MetricsConfig) -> String {
     let mut s = String::from(
-        "# Paired intent prediction results\n\nMedian ± MAD over participants; exact paired Wilcoxon signed-rank test (p₂ two-tailed, p₁ one-tailed with GUIDER greater, honest), matched-pairs rank-biserial r (positive: GUIDER greater); \"–\" where every difference is zero. RTCP in s (higher is earlier), stability in %.\n\n",
+        "# Paired intent prediction results\n\nMedian ± MAD over participants; exact paired Wilcoxon signed-rank test (p₂ two-tailed, p₁ one-tailed with GUIDER greater, honest), matched-pairs rank-biserial r (positive: GUIDER greater); \"–\" where every difference is zero. RTCP in s (higher is earlier), stability in %. A tie for a method's maximum is no prediction (scored wrong); \"tied\" is the median share of the phase it lasted.\n\n",
     );
+    let [l0, l1] = labels_in_order(cfg);
+    let [r0, r1] = readings_of("rtcp_s", cfg);
+    let [s0, s1] = readings_of("stability_pct", cfg);
+    let has = |labels: &str| rows.iter().any(|r| r.labels == labels);
     for phase in ["navigation", "manipulation"] {
-        let rs: Vec<&SummaryRow> = summary.iter().filter(|r| r.phase == phase).collect();
-        if rs.is_empty() {
+        if !summary.iter().any(|r| r.phase == phase) {
             continue;
         }
+        let title = if phase == "navigation" { "Navigation" } else { "Manipulation" };
+        let baseline = |b: &str| !is_guider_reading(b);
         s += &format!(
-            "## {}\n\n| task | baseline | n | RTCP GUIDER | RTCP baseline | p₂ / p₁ / r | stability GUIDER | stability baseline | p₂ / p₁ / r |\n|---|---|---|---|---|---|---|---|---|\n",
-            if phase == "navigation" { "Navigation" } else { "Manipulation" }
+            "## {title}\n\nRTCP `{r0}`, stability `{s0}`, labels switching at the {l0} (the configured readings).\n\n"
         );
-        let mut keys: Vec<(String, String)> = rs
+        s += &table_block(summary, phase, "guider", baseline, (r0, s0, l0));
+        s += &format!(
+            "\nCorrect at the end of the phase: {}\n\n",
+            tied_line(rows, phase, l0)
+        );
+        // GUIDER's alternative area readouts against the baselines.
+        let mut readings: Vec<&str> = rows
             .iter()
-            .map(|r| (r.task.clone(), r.method_b.clone()))
-            .collect();
-        keys.dedup();
-        for (task, b) in keys {
-            let get = |metric: &str| {
-                rs.iter()
-                    .find(|r| r.task == task && r.method_b == b && r.metric == metric)
-            };
-            let cell = |r: Option<&&SummaryRow>| {
-                r.map(|r| {
-                    (
-                        format!("{:.1} ± {:.1}", r.a.median, r.a.mad),
-                        format!("{:.1} ± {:.1}", r.b.median, r.b.mad),
-                        match (r.p2, r.p1, r.r_bs) {
-                            (Some(p2), Some(p1), Some(rb)) => {
-                                format!("{p2:.3} / {p1:.3} / {rb:+.2}")
-                            }
-                            _ => "–".into(),
-                        },
-                        r.n,
-                    )
-                })
-            };
-            let (Some(rt), Some(st)) = (cell(get("rtcp_s")), cell(get("stability_pct"))) else {
-                continue;
-            };
-            s += &format!(
-                "| {task} | {b} | {} | {} | {} | {} | {} | {} | {} |\n",
-                rt.3, rt.0, rt.1, rt.2, st.0, st.1, st.2
-            );
-        }
-        // Correct at the end, per method.
-        let mut methods: Vec<&str> = rows
-            .iter()
-            .filter(|r| r.phase == phase)
+            .filter(|r| r.phase == phase && is_guider_reading(&r.method))
             .map(|r| r.method.as_str())
             .collect();
-        methods.sort();
-        methods.dedup();
-        s += "\nCorrect at the end of the phase: ";
-        let parts: Vec<String> = methods
-            .iter()
-            .map(|m| {
-                let all: Vec<&TrialRow> = rows
-                    .iter()
-                    .filter(|r| r.phase == phase && r.method == *m)
-                    .collect();
-                let ok = all.iter().filter(|r| r.correct_at_end).count();
-                format!("{m} {ok}/{}", all.len())
-            })
-            .collect();
-        s += &parts.join(", ");
-        s += "\n\n";
+        readings.sort();
+        readings.dedup();
+        for m in readings {
+            s += &format!("### `{m}` (another readout of GUIDER's belief)\n\n");
+            s += &table_block(summary, phase, m, |b| b != "guider" && baseline(b), (r0, s0, l0));
+            s.push('\n');
+        }
+        // The other readings beneath.
+        let mut others = vec![(r1, s1, l0)];
+        if has(l1) {
+            others.push((r0, s0, l1));
+            others.push((r1, s1, l1));
+        }
+        for (r, st, l) in others {
+            s += &format!(
+                "### Other reading: RTCP `{r}`, stability `{st}`, labels switching at the {l}\n\n"
+            );
+            s += &table_block(summary, phase, "guider", baseline, (r, st, l));
+            s.push('\n');
+        }
     }
     s
 }
 
 /// `guider study --out DIR`: simulate the 25 trials into `DIR/trials` (once: kept when they are
 /// already there from the same seed) and evaluate them into `DIR/evaluation`; returns the table.
-pub fn study(out: &Path, seed: u64, progress: bool) -> Result<String, CliError> {
+pub fn study(out: &Path, seed: u64, participants: u32, progress: bool) -> Result<String, CliError> {
     let trials = out.join("trials");
     let stamp = trials.join("study.json");
-    let want = serde_json::json!({"participants": 5, "tasks": ["T1", "T2", "T3", "T4", "T5"], "seed": seed, "guider": env!("CARGO_PKG_VERSION")});
+    let want = serde_json::json!({"participants": participants, "tasks": ["T1", "T2", "T3", "T4", "T5"], "seed": seed, "guider": env!("CARGO_PKG_VERSION")});
     let cached = std::fs::read_to_string(&stamp)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .is_some_and(|v| v == want)
-        && (1..=5).all(|k| (1..=5).all(|t| trials.join(format!("P{k}_T{t}.mcap")).is_file()));
+        && (1..=participants)
+            .all(|k| (1..=5).all(|t| trials.join(format!("P{k}_T{t}.mcap")).is_file()));
     if !cached {
         crate::simulate::simulate(&crate::simulate::SimulateArgs {
             out: &trials,
-            participants: 5,
+            participants,
             tasks: (1..=5).map(|t| format!("T{t}")).collect(),
             seed,
             world: None,

@@ -112,6 +112,106 @@ pub enum StabilityStart {
     FirstFinalTarget,
 }
 
+/// When the intended target switches at a redirection (paper: "ground-truth labels generated
+/// offline from the known task instructions").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LabelSwitch {
+    /// `cue` (default): at the instruction (the recorded intent labels).
+    #[default]
+    Cue,
+    /// `reaction`: when the operator starts acting on it (the recording's `reaction` events).
+    Reaction,
+}
+
+impl LabelSwitch {
+    /// Both, the default first.
+    pub const ALL: [LabelSwitch; 2] = [LabelSwitch::Cue, LabelSwitch::Reaction];
+
+    /// `cue` or `reaction`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LabelSwitch::Cue => "cue",
+            LabelSwitch::Reaction => "reaction",
+        }
+    }
+}
+
+impl RtcpReading {
+    /// Both, the default first.
+    pub const ALL: [RtcpReading; 2] = [RtcpReading::FirstHold, RtcpReading::UntilEnd];
+
+    /// `first_hold` or `until_end`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RtcpReading::FirstHold => "first_hold",
+            RtcpReading::UntilEnd => "until_end",
+        }
+    }
+}
+
+impl StabilityStart {
+    /// Both, the default first.
+    pub const ALL: [StabilityStart; 2] =
+        [StabilityStart::FirstCorrect, StabilityStart::FirstFinalTarget];
+
+    /// `first_correct` or `first_final_target`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StabilityStart::FirstCorrect => "first_correct",
+            StabilityStart::FirstFinalTarget => "first_final_target",
+        }
+    }
+}
+
+/// The keys of the `[metrics]` table, registered as a config section by the evaluation (the core
+/// names no metrics key): the loader checks them like any stage's, `guider check --print-plan`
+/// lists them.
+pub const METRICS_PARAMS: &[guider_core::ParamSpec] = &[
+    guider_core::ParamSpec {
+        key: "hold_s",
+        symbol: "-",
+        unit: "s",
+        default: "0.5",
+        range: "[0, 3600]",
+        doc: "RTCP: the confident run lasts at least this long (\"for at least 0.5 s\")",
+    },
+    guider_core::ParamSpec {
+        key: "rtcp_reading",
+        symbol: "-",
+        unit: "-",
+        default: "\"first_hold\"",
+        range: "\"first_hold\" | \"until_end\"",
+        doc: "which run of the final target starts the RTCP clock (docs/paper-notes.md V1)",
+    },
+    guider_core::ParamSpec {
+        key: "stability_from",
+        symbol: "-",
+        unit: "-",
+        default: "\"first_correct\"",
+        range: "\"first_correct\" | \"first_final_target\"",
+        doc: "where the stability clock starts (docs/paper-notes.md V3)",
+    },
+    guider_core::ParamSpec {
+        key: "label_switch",
+        symbol: "-",
+        unit: "-",
+        default: "\"cue\"",
+        range: "\"cue\" | \"reaction\"",
+        doc: "when the intended target switches at a redirection (docs/paper-notes.md V8)",
+    },
+];
+
+guider_core::inventory::submit! {
+    guider_core::SectionSpec {
+        name: "metrics",
+        description: "How the evaluation reads the paper's metrics (replay, evaluate, ablate)",
+        params: METRICS_PARAMS,
+        plugins: &[],
+        module: module_path!(),
+    }
+}
+
 /// How the metrics read the paper where it is loose (`[metrics]` table of an evaluation config).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -124,6 +224,8 @@ pub struct MetricsConfig {
     /// Where the stability clock starts: `first_correct` or `first_final_target`;
     /// default `first_correct`.
     pub stability_from: StabilityStart,
+    /// When the intended target switches at a redirection: `cue` or `reaction`; default `cue`.
+    pub label_switch: LabelSwitch,
 }
 
 impl Default for MetricsConfig {
@@ -132,11 +234,29 @@ impl Default for MetricsConfig {
             hold_s: 0.5,
             rtcp_reading: RtcpReading::FirstHold,
             stability_from: StabilityStart::FirstCorrect,
+            label_switch: LabelSwitch::Cue,
         }
     }
 }
 
 impl MetricsConfig {
+    /// The `[metrics]` table of a plan (defaults when the file has none), parsed and checked.
+    ///
+    /// # Returns
+    /// A located [`guider_core::ConfigError`] (`file:line: key `metrics.…`: …`).
+    pub fn from_plan(plan: &guider_core::Plan) -> Result<Self, guider_core::ConfigError> {
+        let Some(sec) = plan.sections.get("metrics") else {
+            return Ok(Self::default());
+        };
+        let cfg: Self =
+            guider_core::params::parse(&sec.table).map_err(|e| sec.param_error(e))?;
+        cfg.validate().map_err(|e| match e {
+            MetricsError::Config { key, msg } => sec.error(&key, msg),
+            other => sec.error("", other.to_string()),
+        })?;
+        Ok(cfg)
+    }
+
     /// Checks every range.
     ///
     /// # Returns
@@ -287,6 +407,88 @@ pub fn phase_metrics<L: PartialEq>(
         rtcp_s: rtcp_ns as f64 / NS_PER_S,
         stability_pct,
         correct_at_end,
+    })
+}
+
+/// Every reading of one phase of one method (issue 14, item 1): both RTCP readings, both
+/// stability clocks, correctness at the end and the share of the window in which the method's
+/// belief was tied for its maximum (no prediction).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PhaseScores {
+    /// RTCP (s), `rtcp_reading = "first_hold"`.
+    pub rtcp_first_hold_s: f64,
+    /// RTCP (s), `rtcp_reading = "until_end"`.
+    pub rtcp_until_end_s: f64,
+    /// Stability (%), `stability_from = "first_correct"`.
+    pub stability_first_correct_pct: f64,
+    /// Stability (%), `stability_from = "first_final_target"`.
+    pub stability_first_final_target_pct: f64,
+    /// Whether the prediction at the window's end is the final target.
+    pub correct_at_end: bool,
+    /// Share (%) of the window during which two or more labels shared the method's maximum.
+    pub tied_pct: f64,
+}
+
+impl PhaseScores {
+    /// RTCP (s) under a reading.
+    pub fn rtcp(&self, r: RtcpReading) -> f64 {
+        match r {
+            RtcpReading::FirstHold => self.rtcp_first_hold_s,
+            RtcpReading::UntilEnd => self.rtcp_until_end_s,
+        }
+    }
+
+    /// Stability (%) under a clock.
+    pub fn stability(&self, s: StabilityStart) -> f64 {
+        match s {
+            StabilityStart::FirstCorrect => self.stability_first_correct_pct,
+            StabilityStart::FirstFinalTarget => self.stability_first_final_target_pct,
+        }
+    }
+}
+
+/// [`phase_metrics`] under every reading at once (`cfg.hold_s` applies to both RTCP readings),
+/// plus the tied share: `tied[i]` says whether tick `i`'s belief was tied for its maximum; the
+/// share is the tied time over the window's length, on the same intervals as the metrics.
+pub fn phase_scores<L: PartialEq>(
+    timeline: &[Tick<L>],
+    tied: &[bool],
+    window: Window,
+    final_target: &L,
+    cfg: &MetricsConfig,
+) -> Result<PhaseScores, MetricsError> {
+    let with = |r: RtcpReading, s: StabilityStart| {
+        phase_metrics(
+            timeline,
+            window,
+            final_target,
+            &MetricsConfig {
+                rtcp_reading: r,
+                stability_from: s,
+                ..*cfg
+            },
+        )
+    };
+    let a = with(RtcpReading::FirstHold, StabilityStart::FirstCorrect)?;
+    let b = with(RtcpReading::UntilEnd, StabilityStart::FirstFinalTarget)?;
+    let (start, end) = (i128::from(window.start_ns), i128::from(window.end_ns));
+    let mut tied_ns: i128 = 0;
+    for (i, tick) in timeline.iter().enumerate() {
+        if !tied.get(i).copied().unwrap_or(false) {
+            continue;
+        }
+        let next = timeline.get(i + 1).map_or(end, |t| i128::from(t.t_ns));
+        let lo = i128::from(tick.t_ns).max(start);
+        let hi = next.min(end);
+        tied_ns += (hi - lo).max(0);
+    }
+    Ok(PhaseScores {
+        rtcp_first_hold_s: a.rtcp_s,
+        rtcp_until_end_s: b.rtcp_s,
+        stability_first_correct_pct: a.stability_pct,
+        stability_first_final_target_pct: b.stability_pct,
+        correct_at_end: a.correct_at_end,
+        tied_pct: 100.0 * tied_ns as f64 / (end - start) as f64,
     })
 }
 

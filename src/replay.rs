@@ -33,19 +33,30 @@ pub struct TimelineRow {
     pub t_ns: i64,
     /// The area belief's peak (map frame, m) and value.
     pub nav: Option<([f64; 2], f32)>,
-    /// The region holding the peak.
+    /// The region GUIDER's area readout names (`[readout] region`); `None` when it names none,
+    /// before its first update, or on a tie.
     pub nav_region: Option<String>,
-    /// The intended region (ground truth).
+    /// Whether the area readout was tied (several regions, or a region and none, at the maximum).
+    pub nav_tied: bool,
+    /// The intended region (ground truth, switching at the cue: the recorded labels).
     pub truth_region: Option<String>,
-    /// The predicted object (arg-max of the object belief), by its scoring name.
+    /// The predicted object (the unique arg-max of the object belief), by its scoring name.
     pub object: Option<String>,
-    /// The intended object (ground truth).
+    /// Whether the object belief was tied for its maximum.
+    pub object_tied: bool,
+    /// The intended object (ground truth, switching at the cue).
     pub truth_object: Option<String>,
+    /// The intended (region, object) when the target switches at the operator's reaction
+    /// instead (`[metrics] label_switch = "reaction"`); `None` when the recording has no
+    /// `reaction` events.
+    pub truth_reaction: Option<(Option<String>, Option<String>)>,
     /// Every object's probability, in [`Replay::objects`] order (empty before the snapshot).
     pub p: Vec<f64>,
     /// The prediction of each compared method (`[readout.compare]`, in [`Replay::methods`]
     /// order): a region name (navigation) or an object's scoring name (manipulation).
     pub compare: Vec<Option<String>>,
+    /// Whether each compared method's belief was tied for its maximum.
+    pub compare_tied: Vec<bool>,
 }
 
 /// What one replay produced.
@@ -164,18 +175,66 @@ pub fn match_objects(
     out
 }
 
-/// The ground truth (region, object) at time t: the last intent label at or before t.
-fn truth_at(rec: &Recording, t: i64) -> (Option<String>, Option<String>) {
-    rec.labels
+/// One change of the intended target: (time, region, object).
+type TruthChange = (i64, Option<String>, Option<String>);
+
+/// The intended-target changes of a recording (its `intent` labels, in time order) under a label
+/// switch: at the cue as recorded, or moved to the operator's reaction (the `reaction` event
+/// whose `cue_ns` is the change's time; a change without one stays). `None` for `reaction` when
+/// the recording has no `reaction` event.
+pub fn truth_changes(
+    rec: &Recording,
+    switch: crate::metrics::LabelSwitch,
+) -> Option<Vec<TruthChange>> {
+    let mut changes: Vec<TruthChange> = rec
+        .labels
         .iter()
-        .rfind(|(lt, v)| *lt <= t && v.get("kind").and_then(|k| k.as_str()) == Some("intent"))
-        .map(|(_, v)| {
+        .filter(|(_, v)| v.get("kind").and_then(|k| k.as_str()) == Some("intent"))
+        .map(|(t, v)| {
             (
+                *t,
                 v["region"].as_str().map(str::to_string),
                 v["object"].as_str().map(str::to_string),
             )
         })
+        .collect();
+    if switch == crate::metrics::LabelSwitch::Reaction {
+        let reactions: BTreeMap<i64, i64> = rec
+            .events
+            .iter()
+            .filter(|(_, v)| v["event"] == "reaction")
+            .filter_map(|(t, v)| v["cue_ns"].as_i64().map(|c| (c, *t)))
+            .collect();
+        if reactions.is_empty() {
+            return None;
+        }
+        for c in &mut changes {
+            if let Some(&t) = reactions.get(&c.0) {
+                c.0 = t;
+            }
+        }
+        // A reaction never precedes its cue; a stable sort keeps the recorded order of changes
+        // that land on one instant.
+        changes.sort_by_key(|c| c.0);
+    }
+    Some(changes)
+}
+
+/// The ground truth (region, object) at time t: the last change at or before t.
+fn truth_at(changes: &[TruthChange], t: i64) -> (Option<String>, Option<String>) {
+    let k = changes.partition_point(|c| c.0 <= t);
+    k.checked_sub(1)
+        .map(|i| (changes[i].1.clone(), changes[i].2.clone()))
         .unwrap_or((None, None))
+}
+
+/// What a belief over labels predicts, by label name, and whether it was tied.
+fn read_pick(b: &guider_core::ObjectBelief, name: impl Fn(&str) -> String) -> (Option<String>, bool) {
+    match b.pick() {
+        guider_core::Pick::One(i) => (Some(name(&b.ids[i])), false),
+        guider_core::Pick::Tie => (None, true),
+        guider_core::Pick::Silent => (None, false),
+    }
 }
 
 /// Replays one recording with a plan.
@@ -249,7 +308,16 @@ pub fn replay_plan(
         ))
     })?;
     let obj_stage = plan.objects;
+    let region_stage = plan.region;
+    if region_stage.is_none() {
+        warnings.push(format!(
+            "{}: no `[readout] region` stage: GUIDER's area intent names no region and its navigation phase scores as never correct",
+            plan.source.display()
+        ));
+    }
     let det_stage = plan.detections;
+    let cue_truth = truth_changes(&rec, crate::metrics::LabelSwitch::Cue).unwrap_or_default();
+    let reaction_truth = truth_changes(&rec, crate::metrics::LabelSwitch::Reaction);
     let compared = plan.compare.clone();
     let grid = rec
         .map
@@ -285,7 +353,6 @@ pub fn replay_plan(
     let mut beliefs: Vec<(String, Vec<f32>)> = Vec::new();
     let mut handover_taken = false;
     let mut last_nav: Option<([f64; 2], f32)> = None;
-    let mut last_region: Option<String> = None;
     let mut names_by_id: BTreeMap<String, String> = BTreeMap::new();
     let mut objects: Vec<String> = Vec::new();
     let mut missed: Vec<String> = Vec::new();
@@ -330,19 +397,21 @@ pub fn replay_plan(
                 }
             }
         }
-        // The area readout changes only when the area stage fires (the Synergy Map's peak is
-        // kept by the layers, O(1)); the region is the one holding the peak's cell centre.
+        // The peak (for the plots and `timeline.csv`) changes only when the area stage fires (the
+        // Synergy Map's peak is kept by the layers, O(1)).
         if r.tick == 0 || r.fired[area] {
             let pk = p.handle(area).grid().and_then(|b| b.peak());
             last_nav = pk.map(|pk| (g.centre(pk.cell), pk.value));
-            last_region = last_nav.and_then(|([x, y], _)| {
-                regions
-                    .iter()
-                    .find(|rg| rg.contains(x, y))
-                    .map(|rg| rg.name.clone())
-            });
         }
-        let (nav, nav_region) = (last_nav, last_region.clone());
+        let nav = last_nav;
+        // GUIDER's area intent: the region its readout stage names (a tie names none).
+        let (nav_region, nav_tied) = match region_stage.map(|i| p.handle(i)) {
+            Some(h) => match h.output() {
+                Output::Objects(b) => read_pick(b, str::to_string),
+                _ => (None, false),
+            },
+            None => (None, false),
+        };
         // A perception id's scoring name (the matched true object's, else the id).
         let scoring_name = |id: &str| -> String {
             names_by_id
@@ -350,7 +419,7 @@ pub fn replay_plan(
                 .cloned()
                 .unwrap_or_else(|| id.to_string())
         };
-        let (mut object, mut probs) = (None, Vec::new());
+        let (mut object, mut object_tied, mut probs) = (None, false, Vec::new());
         if let Some(i) = obj_stage {
             if let Output::Objects(b) = p.handle(i).output() {
                 if !b.p.is_empty() {
@@ -360,29 +429,34 @@ pub fn replay_plan(
                             probs[k] = pv;
                         }
                     }
-                    object = b.argmax().map(|i| scoring_name(&b.ids[i]));
+                    (object, object_tied) = read_pick(b, scoring_name);
                 }
             }
         }
-        let compare: Vec<Option<String>> = compared
+        let (compare, compare_tied): (Vec<Option<String>>, Vec<bool>) = compared
             .iter()
             .map(|c| match p.handle(c.stage).output() {
-                Output::Objects(b) => b.argmax().map(|i| match c.phase {
-                    guider_core::Phase::Navigation => b.ids[i].clone(),
-                    guider_core::Phase::Manipulation => scoring_name(&b.ids[i]),
-                }),
-                _ => None,
+                Output::Objects(b) => match c.phase {
+                    guider_core::Phase::Navigation => read_pick(b, str::to_string),
+                    guider_core::Phase::Manipulation => read_pick(b, scoring_name),
+                },
+                _ => (None, false),
             })
-            .collect();
-        let (truth_region, truth_object) = truth_at(&rec, r.t_ns);
+            .unzip();
+        let (truth_region, truth_object) = truth_at(&cue_truth, r.t_ns);
+        let truth_reaction = reaction_truth.as_deref().map(|c| truth_at(c, r.t_ns));
         timeline.push(TimelineRow {
             compare,
+            compare_tied,
             t_ns: r.t_ns,
             nav,
             nav_region,
+            nav_tied,
             truth_region,
             object,
+            object_tied,
             truth_object,
+            truth_reaction,
             p: probs,
         });
         Ok(())
@@ -422,116 +496,153 @@ fn csv_field(s: Option<&str>) -> String {
     s.unwrap_or("").replace([',', '\n'], "_")
 }
 
-/// The metrics of one phase of a replay for one predictor: the window [`start`, `end`], the
-/// prediction and the ground truth of each tick chosen by `pick`; `None` when the recording has
-/// no labels or the phase no window.
-pub fn phase_metrics(
+/// The scores of one phase of a replay for one predictor: the window [`start`, `end`], and per
+/// tick the prediction, whether the belief was tied and the ground truth, chosen by `pick`;
+/// `None` when the recording has no labels or the phase no window.
+pub fn phase_scores(
     r: &Replay,
     start: Option<i64>,
     end: Option<i64>,
-    pick: impl Fn(&TimelineRow) -> (Option<String>, Option<String>),
+    pick: impl Fn(&TimelineRow) -> (Option<String>, bool, Option<String>),
     cfg: &crate::metrics::MetricsConfig,
-) -> Option<Result<crate::metrics::PhaseMetrics, crate::metrics::MetricsError>> {
+) -> Option<Result<crate::metrics::PhaseScores, crate::metrics::MetricsError>> {
     use crate::metrics::{Tick, Window};
     let (start, end) = (start?, end?);
-    let ticks: Vec<Tick<String>> = r
-        .timeline
-        .iter()
-        .filter_map(|row| {
-            let (p, t) = pick(row);
-            t.map(|t| Tick::new(row.t_ns, p, t))
-        })
-        .collect();
+    let mut ticks: Vec<Tick<String>> = Vec::new();
+    let mut tied: Vec<bool> = Vec::new();
+    for row in &r.timeline {
+        let (p, tie, t) = pick(row);
+        if let Some(t) = t {
+            ticks.push(Tick::new(row.t_ns, p, t));
+            tied.push(tie);
+        }
+    }
     let last = ticks.iter().rfind(|t| t.t_ns <= end)?;
     let final_target = last.truth.clone();
-    Some(crate::metrics::phase_metrics(
+    Some(crate::metrics::phase_scores(
         &ticks,
+        &tied,
         Window::new(start, end),
         &final_target,
         cfg,
     ))
 }
 
-/// One scored (method, phase) of a replay.
+/// One scored (method, phase, label switch) of a replay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scored {
     /// `guider` or a compared method's name.
     pub method: String,
     /// The phase.
     pub phase: guider_core::Phase,
-    /// The metrics (an error when the phase's window is unusable).
-    pub metrics: Result<crate::metrics::PhaseMetrics, String>,
+    /// When the ground truth switches targets.
+    pub labels: crate::metrics::LabelSwitch,
+    /// Every reading's scores (an error when the phase's window is unusable).
+    pub scores: Result<crate::metrics::PhaseScores, String>,
 }
 
-/// Every method's metrics on its phases: GUIDER on both, each compared method on its own.
-/// Navigation runs from the start to `nav_contact` (the predicted region against the intended
-/// one), manipulation from the manipulation start to `grasp_command` (the predicted object
-/// against the intended one). Phases a recording cannot score (no labels, no window) are left out.
+/// Every method's scores on its phases, under each label switch the recording supports (`cue`
+/// always; `reaction` when it has `reaction` events): GUIDER on both phases, each compared method
+/// on its own. Navigation runs from the start to `nav_contact` (the named region against the
+/// intended one), manipulation from the manipulation start to `grasp_command` (the predicted
+/// object against the intended one). Phases a recording cannot score (no labels, no window) are
+/// left out.
 pub fn score(r: &Replay, cfg: &crate::metrics::MetricsConfig) -> Vec<Scored> {
+    use crate::metrics::LabelSwitch;
     use guider_core::Phase;
     let rec = &r.recording;
     let window = |phase: Phase| match phase {
         Phase::Navigation => (Some(rec.start_ns), rec.event("nav_contact")),
         Phase::Manipulation => (rec.manip_start_ns, rec.event("grasp_command")),
     };
-    let truth = |row: &TimelineRow, phase: Phase| match phase {
-        Phase::Navigation => row.truth_region.clone(),
-        Phase::Manipulation => row.truth_object.clone(),
-    };
-    let mut out = Vec::new();
-    for phase in [Phase::Navigation, Phase::Manipulation] {
-        let (s, e) = window(phase);
-        let m = phase_metrics(
-            r,
-            s,
-            e,
-            |row| {
-                let p = match phase {
-                    Phase::Navigation => row.nav_region.clone(),
-                    Phase::Manipulation => row.object.clone(),
-                };
-                (p, truth(row, phase))
+    let truth = |row: &TimelineRow, phase: Phase, labels: LabelSwitch| {
+        let (region, object) = match labels {
+            LabelSwitch::Cue => (&row.truth_region, &row.truth_object),
+            LabelSwitch::Reaction => match &row.truth_reaction {
+                Some((region, object)) => (region, object),
+                None => return None,
             },
-            cfg,
-        );
-        if let Some(m) = m {
-            out.push(Scored {
-                method: "guider".into(),
-                phase,
-                metrics: m.map_err(|e| e.to_string()),
-            });
+        };
+        match phase {
+            Phase::Navigation => region.clone(),
+            Phase::Manipulation => object.clone(),
         }
-        for (k, (name, ph)) in r.methods.iter().enumerate() {
-            if *ph != phase {
-                continue;
-            }
-            let m = phase_metrics(
+    };
+    let has_reaction = r.timeline.iter().any(|row| row.truth_reaction.is_some());
+    let mut out = Vec::new();
+    for labels in LabelSwitch::ALL {
+        if labels == LabelSwitch::Reaction && !has_reaction {
+            continue;
+        }
+        for phase in [Phase::Navigation, Phase::Manipulation] {
+            let (s, e) = window(phase);
+            let m = phase_scores(
                 r,
                 s,
                 e,
-                |row| (row.compare[k].clone(), truth(row, phase)),
+                |row| {
+                    let (p, tied) = match phase {
+                        Phase::Navigation => (row.nav_region.clone(), row.nav_tied),
+                        Phase::Manipulation => (row.object.clone(), row.object_tied),
+                    };
+                    (p, tied, truth(row, phase, labels))
+                },
                 cfg,
             );
             if let Some(m) = m {
                 out.push(Scored {
-                    method: name.clone(),
+                    method: "guider".into(),
                     phase,
-                    metrics: m.map_err(|e| e.to_string()),
+                    labels,
+                    scores: m.map_err(|e| e.to_string()),
                 });
+            }
+            for (k, (name, ph)) in r.methods.iter().enumerate() {
+                if *ph != phase {
+                    continue;
+                }
+                let m = phase_scores(
+                    r,
+                    s,
+                    e,
+                    |row| {
+                        (
+                            row.compare[k].clone(),
+                            row.compare_tied[k],
+                            truth(row, phase, labels),
+                        )
+                    },
+                    cfg,
+                );
+                if let Some(m) = m {
+                    out.push(Scored {
+                        method: name.clone(),
+                        phase,
+                        labels,
+                        scores: m.map_err(|e| e.to_string()),
+                    });
+                }
             }
         }
     }
     out
 }
 
-/// [`score`] as JSON: `{method: {phase: {rtcp_s, stability_pct, correct_at_end}}}`.
-pub fn scores_json(scored: &[Scored]) -> serde_json::Value {
+/// [`score`] as JSON: `{method: {phase: {rtcp_s, stability_pct, correct_at_end, tied_pct,
+/// readings}}}` for the configured label switch, `rtcp_s` and `stability_pct` under the
+/// configured readings and `readings` with every reading.
+pub fn scores_json(scored: &[Scored], cfg: &crate::metrics::MetricsConfig) -> serde_json::Value {
     let mut m = serde_json::Map::new();
-    for s in scored {
-        let v = match &s.metrics {
-            Ok(x) => {
-                serde_json::json!({"rtcp_s": x.rtcp_s, "stability_pct": x.stability_pct, "correct_at_end": x.correct_at_end})
-            }
+    for s in scored.iter().filter(|s| s.labels == cfg.label_switch) {
+        let v = match &s.scores {
+            Ok(x) => serde_json::json!({
+                "rtcp_s": x.rtcp(cfg.rtcp_reading),
+                "stability_pct": x.stability(cfg.stability_from),
+                "correct_at_end": x.correct_at_end,
+                "tied_pct": x.tied_pct,
+                "labels": s.labels.name(),
+                "readings": x,
+            }),
             Err(e) => serde_json::json!({"error": e}),
         };
         if let Some(o) = m
@@ -545,8 +656,12 @@ pub fn scores_json(scored: &[Scored]) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-/// Writes `DIR/timeline.csv`, `DIR/metrics.json` and the plots.
-pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
+/// Writes `DIR/timeline.csv`, `DIR/metrics.json` (scored with `cfg`) and the plots.
+pub fn write_outputs(
+    r: &Replay,
+    out: &Path,
+    cfg: &crate::metrics::MetricsConfig,
+) -> Result<(), CliError> {
     std::fs::create_dir_all(out).map_err(out_err(out))?;
     let start = r.recording.start_ns;
     let secs = |t: i64| (t - start) as f64 * 1e-9;
@@ -614,7 +729,7 @@ pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
             "grasp_command": ev("grasp_command"),
         },
         "area_at_snapshot": at_snapshot.map(|(p, v, region)| serde_json::json!({"peak": p, "value": v, "region": region})),
-        "methods": scores_json(&score(r, &crate::metrics::MetricsConfig::default())),
+        "methods": scores_json(&score(r, cfg), cfg),
         "objects": r.objects,
         "perception_ids": r.names,
         "missed_objects": r.missed,
@@ -682,8 +797,11 @@ pub fn write_outputs(r: &Replay, out: &Path) -> Result<(), CliError> {
 
 /// `guider replay`: the text to print on success.
 pub fn replay_command(trial: &Path, config: Option<&Path>, out: &Path) -> Result<String, CliError> {
-    let r = replay(trial, config)?;
-    write_outputs(&r, out)?;
+    let plan = load_plan(config)?;
+    let cfg = crate::metrics::MetricsConfig::from_plan(&plan)?;
+    let rec = read_trial(trial, &plan)?;
+    let r = replay_plan(&rec, plan, trial)?;
+    write_outputs(&r, out, &cfg)?;
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }

@@ -94,7 +94,7 @@ pub struct BaseLayer {
     /// γ_c^n per class at the current update n.
     current: [f64; 3],
     n: u32,
-    /// Per class, the eligible (non-occupied) cell with the highest initial value, lowest index.
+    /// Per class, the eligible (known free) cell with the highest initial value, lowest index.
     best: [Option<(usize, f32)>; 3],
 }
 
@@ -157,7 +157,7 @@ impl BaseLayer {
         }
         let mut best: [Option<(usize, f32)>; 3] = [None; 3];
         for i in 0..geom.len() {
-            if map.occupied(i) {
+            if !map.peak_eligible(i) {
                 continue;
             }
             let slot = &mut best[class[i] as usize];

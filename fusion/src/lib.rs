@@ -11,6 +11,7 @@ pub mod eef_evolution;
 pub mod forecast_baseline;
 pub mod lazy_grid;
 pub mod motion_layer;
+pub mod region_readout;
 pub mod synergy_layer;
 pub mod synergy_map;
 

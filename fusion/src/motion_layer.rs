@@ -56,7 +56,7 @@ pub struct MotionLayer {
 }
 
 impl MotionLayer {
-    /// A zero layer; `eligible[i]` says whether cell i counts for the peak (not occupied).
+    /// A zero layer; `eligible[i]` says whether cell i counts for the peak (known free).
     pub fn new(cfg: &MotionLayerConfig, geom: GridGeometry, eligible: Vec<bool>) -> Self {
         let gamma = cfg.decay_reading.retention(cfg.gamma_decay);
         Self {
@@ -100,7 +100,7 @@ impl BeliefLayer for MotionLayerStage {
     fn setup(&mut self, ctx: &SetupContext<'_>) -> Result<(), StageError> {
         let map = ctx.require_map()?;
         let eligible = (0..map.geometry().len())
-            .map(|i| !map.occupied(i))
+            .map(|i| map.peak_eligible(i))
             .collect();
         self.layer = Some(MotionLayer::new(&self.cfg, *map.geometry(), eligible));
         Ok(())

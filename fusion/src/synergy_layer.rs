@@ -132,7 +132,7 @@ impl SynergyLayer {
     /// A zero layer on the map's grid.
     pub fn new(cfg: &SynergyLayerConfig, map: &MapContext) -> Self {
         let geom = *map.geometry();
-        let eligible = (0..geom.len()).map(|i| !map.occupied(i)).collect();
+        let eligible = (0..geom.len()).map(|i| map.peak_eligible(i)).collect();
         let gamma = cfg.decay_reading.retention(cfg.gamma_syn);
         // A flood never leaves the grid, so a radius beyond the grid's extent is clamped to it
         // (this also bounds the per-seed window's memory for absurd radii).

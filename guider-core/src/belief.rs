@@ -81,7 +81,8 @@ pub trait GridBelief {
     fn geometry(&self) -> &GridGeometry;
     /// The belief at one cell.
     fn value(&self, cell: usize) -> f32;
-    /// The maximum over the cells that are not occupied in the map, ties to the lowest row, then
+    /// The maximum over the known free cells of the map (never an occupied or unknown cell; the
+    /// Synergy Map may add occupied cells, `peak_on_occupied`), ties to the lowest row, then
     /// the lowest column. `None` when there is no such cell. Lazy layers decide ties on their
     /// exact stored values (cells that only become equal by rounding to `f32` keep their order).
     fn peak(&self) -> Option<Peak>;
@@ -130,16 +131,54 @@ pub struct ObjectBelief {
     pub p: Vec<f64>,
 }
 
+/// What a belief over labels predicts (issue 14, "readouts read honestly").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pick {
+    /// The belief is empty: the method predicts nothing (it cannot predict yet, or names nothing).
+    Silent,
+    /// Two or more labels share the maximum (a uniform "cannot predict yet" vector included): no
+    /// prediction.
+    Tie,
+    /// The one label with the highest probability.
+    One(usize),
+}
+
+impl Pick {
+    /// The predicted index, if there is one.
+    pub fn index(self) -> Option<usize> {
+        match self {
+            Pick::One(i) => Some(i),
+            _ => None,
+        }
+    }
+}
+
 impl ObjectBelief {
-    /// The index of the most probable object (ties to the first), if any.
-    pub fn argmax(&self) -> Option<usize> {
+    /// The prediction: the index of the most probable object when it is the only one at the
+    /// maximum (exact equality), a [`Pick::Tie`] when several share it, [`Pick::Silent`] when the
+    /// belief is empty. A NaN never counts as the maximum.
+    pub fn pick(&self) -> Pick {
         let mut best: Option<usize> = None;
+        let mut tied = false;
         for (i, &p) in self.p.iter().enumerate() {
-            if best.is_none_or(|b| p > self.p[b]) {
-                best = Some(i);
+            if p.is_nan() {
+                continue;
+            }
+            match best {
+                None => best = Some(i),
+                Some(b) if p > self.p[b] => {
+                    best = Some(i);
+                    tied = false;
+                }
+                Some(b) if p == self.p[b] => tied = true,
+                _ => {}
             }
         }
-        best
+        match best {
+            None => Pick::Silent,
+            Some(_) if tied => Pick::Tie,
+            Some(i) => Pick::One(i),
+        }
     }
 }
 
@@ -215,5 +254,33 @@ impl Output<'_> {
             Output::Detections(_) => PortKind::Detections,
             Output::Deferred => PortKind::Grid,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn b(p: &[f64]) -> ObjectBelief {
+        ObjectBelief {
+            ids: (0..p.len()).map(|i| format!("o{i}")).collect(),
+            p: p.to_vec(),
+        }
+    }
+
+    #[test]
+    fn a_tie_for_the_maximum_is_no_prediction() {
+        assert_eq!(b(&[]).pick(), Pick::Silent);
+        assert_eq!(b(&[0.2, 0.5, 0.3]).pick(), Pick::One(1));
+        assert_eq!(b(&[0.5, 0.5, 0.0]).pick(), Pick::Tie);
+        // A uniform "cannot predict yet" vector is a tie, not its first object.
+        assert_eq!(b(&[0.25; 4]).pick(), Pick::Tie);
+        // A tie below the maximum does not matter.
+        assert_eq!(b(&[0.1, 0.1, 0.8]).pick(), Pick::One(2));
+        // The tie is broken by a later larger value.
+        assert_eq!(b(&[0.4, 0.4, 0.41]).pick(), Pick::One(2));
+        assert_eq!(b(&[0.3]).pick(), Pick::One(0));
+        assert_eq!(b(&[f64::NAN, 0.1]).pick(), Pick::One(1));
+        assert_eq!(b(&[0.0, 0.0]).pick().index(), None);
     }
 }

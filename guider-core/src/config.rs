@@ -33,7 +33,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::error::{ConfigError, Location, ParamError};
-use crate::params::{self, Range};
+use crate::params::{self, ParamSpec, Range};
 use crate::plugin::{PluginSpec, Stage};
 use crate::region::{Region, Shape};
 use crate::registry::Registry;
@@ -111,6 +111,9 @@ pub struct Plan {
     pub stages: Vec<PlannedStage>,
     /// Stage index whose grid peak is the area intent.
     pub area: Option<usize>,
+    /// Stage index whose belief over the readout regions names the area intent (`[readout]
+    /// region`: the peak → region rule, a plugin like any other).
+    pub region: Option<usize>,
     /// Stage index whose object belief is the object intent.
     pub objects: Option<usize>,
     /// Stage index whose object list is perception's answer (`guider perceive`).
@@ -126,6 +129,12 @@ pub struct Plan {
     pub input: Section,
     /// Further predictors to score beside GUIDER (`[readout.compare]`), by stage name.
     pub compare: Vec<Compared>,
+    /// The program sections: tables registered with a [`SectionSpec`] that reaches no plugin
+    /// (the evaluation's `[metrics]`), keys checked, handed to the program unparsed; one per
+    /// registered program section, empty when the file does not set it. By name.
+    ///
+    /// [`SectionSpec`]: crate::SectionSpec
+    pub sections: BTreeMap<String, Section>,
 }
 
 /// Which phase of a trial a compared predictor predicts.
@@ -167,6 +176,8 @@ pub struct Section {
     pub name: String,
     /// The table as merged over `extends` (empty when absent).
     pub table: toml::Table,
+    /// Its registered keys (empty for `[input]`, which the core does not check).
+    pub params: &'static [ParamSpec],
     origins: Origins,
     source: PathBuf,
 }
@@ -240,12 +251,14 @@ impl Plan {
             events: self.events.clone(),
             stages,
             area: self.area,
+            region: self.region,
             objects: self.objects,
             detections: self.detections,
             regions: self.regions.clone(),
             goals: self.goals.clone(),
             input: self.input.clone(),
             compare: self.compare.clone(),
+            sections: self.sections.clone(),
         })
     }
 
@@ -291,6 +304,7 @@ impl Plan {
         let remap =
             |r: Option<usize>| r.and_then(|i| (new_index[i] != usize::MAX).then(|| new_index[i]));
         self.area = remap(self.area);
+        self.region = remap(self.region);
         self.objects = remap(self.objects);
         self.detections = remap(self.detections);
         self.compare = std::mem::take(&mut self.compare)
@@ -343,11 +357,23 @@ impl Plan {
         }
         let name = |i: Option<usize>| i.map_or("-".to_string(), |i| self.stages[i].name.clone());
         s += &format!(
-            "readout: area = {}, objects = {}, detections = {}\n",
+            "readout: area = {}, region = {}, objects = {}, detections = {}\n",
             name(self.area),
+            name(self.region),
             name(self.objects),
             name(self.detections)
         );
+        for sec in self.sections.values() {
+            s += &format!("[{}]\n", sec.name);
+            for p in sec.params {
+                let v = sec
+                    .table
+                    .get(p.key)
+                    .map(|v| v.to_string())
+                    .unwrap_or_else(|| format!("{} (default)", p.default));
+                s += &format!("  {} = {v}   # {} [{}]\n", p.key, p.symbol, p.unit);
+            }
+        }
         s
     }
 }
@@ -719,7 +745,7 @@ impl Ctx<'_> {
     /// For a path parameter `p` (unit `path`), resolves a relative path in `v` against the folder
     /// of the file that set the dotted key `key`; an empty path keeps its meaning ("use the
     /// built-in"), and other parameters are left alone.
-    fn resolve_param(&self, p: &crate::params::ParamSpec, key: &str, v: &mut toml::Value) {
+    fn resolve_param(&self, p: &ParamSpec, key: &str, v: &mut toml::Value) {
         if let (true, toml::Value::String(s)) = (p.unit == "path", v) {
             if !s.is_empty() && Path::new(s.as_str()).is_relative() {
                 *s = resolve_path(&self.at(key).file, Path::new(s.as_str()));
@@ -795,6 +821,7 @@ struct EventCfg {
 #[serde(deny_unknown_fields)]
 struct ReadoutCfg {
     area: Option<String>,
+    region: Option<String>,
     objects: Option<String>,
     detections: Option<String>,
     #[serde(default)]
@@ -820,6 +847,29 @@ struct RegionCfg {
     #[serde(rename = "box")]
     bbox: Option<[f64; 4]>,
     polygon: Option<Vec<[f64; 2]>>,
+}
+
+/// A top-level table handed to the program with the locations of its keys.
+fn located_section(
+    origins: &Origins,
+    path: &Path,
+    name: &str,
+    table: toml::Table,
+    params: &'static [ParamSpec],
+) -> Section {
+    let dot = format!("{name}.");
+    let bracket = format!("{name}[");
+    Section {
+        name: name.into(),
+        table,
+        params,
+        origins: origins
+            .iter()
+            .filter(|(k, _)| *k == name || k.starts_with(&dot) || k.starts_with(&bracket))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect(),
+        source: path.to_path_buf(),
+    }
 }
 
 /// The regions of a `[readout]` list (`regions` or `goals`), checked.
@@ -898,8 +948,15 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
     }
     // Plugin sections (`[onnx]`, ...): their keys checked here, handed to stages below.
     let mut sections: Vec<(&'static crate::plugin::SectionSpec, toml::Table)> = Vec::new();
+    let mut program_sections: BTreeMap<String, Section> = BTreeMap::new();
     for spec in registry.sections() {
         let Some(v) = top.remove(spec.name) else {
+            if spec.plugins.is_empty() {
+                program_sections.insert(
+                    spec.name.to_string(),
+                    located_section(&loaded.origins, path, spec.name, toml::Table::new(), spec.params),
+                );
+            }
             continue;
         };
         let toml::Value::Table(t) = v else {
@@ -922,7 +979,14 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
                 ));
             }
         }
-        sections.push((spec, t));
+        if spec.plugins.is_empty() {
+            program_sections.insert(
+                spec.name.to_string(),
+                located_section(&loaded.origins, path, spec.name, t, spec.params),
+            );
+        } else {
+            sections.push((spec, t));
+        }
     }
     let mut sections_used: BTreeSet<&'static str> = BTreeSet::new();
     let input = match top.remove("input") {
@@ -930,17 +994,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         Some(toml::Value::Table(t)) => t,
         Some(v) => return Err(cx.err("input", format!("expected a table, found {}", v.type_str()))),
     };
-    let input = Section {
-        name: "input".into(),
-        table: input,
-        origins: loaded
-            .origins
-            .iter()
-            .filter(|(k, _)| *k == "input" || k.starts_with("input.") || k.starts_with("input["))
-            .map(|(k, v)| (k.clone(), v.clone()))
-            .collect(),
-        source: path.to_path_buf(),
-    };
+    let input = located_section(&loaded.origins, path, "input", input, &[]);
     let sched: SchedulerCfg = section(&cx, &mut top, "scheduler")?;
     Range::new(0.0, false, 1.0, true)
         .check("dt", sched.dt)
@@ -1427,6 +1481,7 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         Ok(Some(i))
     };
     let area = find("area", &readout.area, crate::belief::PortKind::Grid)?;
+    let region = find("region", &readout.region, crate::belief::PortKind::Objects)?;
     let objects = find(
         "objects",
         &readout.objects,
@@ -1477,11 +1532,13 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
         events,
         stages,
         area,
+        region,
         objects,
         detections,
         regions,
         goals,
         input,
         compare,
+        sections: program_sections,
     })
 }

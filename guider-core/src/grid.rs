@@ -160,6 +160,13 @@ impl MapContext {
     pub fn occupied(&self, cell: usize) -> bool {
         matches!(self.classes[cell], CellClass::Wall | CellClass::Object)
     }
+
+    /// Whether a cell may hold the peak of a navigation layer: known free space (issue 14: the
+    /// peak is never on an occupied cell, nor on an unknown one outside the known map).
+    #[inline]
+    pub fn peak_eligible(&self, cell: usize) -> bool {
+        self.classes[cell] == CellClass::Free
+    }
 }
 
 #[cfg(test)]

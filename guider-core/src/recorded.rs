@@ -98,9 +98,10 @@ impl Plan {
         out
     }
 
-    /// The stages a run reads: the readouts (area, objects, detections) and compared methods.
+    /// The stages a run reads: the readouts (area, region, objects, detections) and compared
+    /// methods.
     pub fn readout_stages(&self) -> Vec<usize> {
-        let mut r: Vec<usize> = [self.area, self.objects, self.detections]
+        let mut r: Vec<usize> = [self.area, self.region, self.objects, self.detections]
             .into_iter()
             .flatten()
             .chain(self.compare.iter().map(|c| c.stage))

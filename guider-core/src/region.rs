@@ -42,6 +42,38 @@ impl Region {
         }
     }
 
+    /// The Euclidean distance (m) from a map-frame point to the region: 0 inside or on the
+    /// boundary, else the distance to the nearest boundary point.
+    pub fn distance(&self, x: f64, y: f64) -> f64 {
+        if self.contains(x, y) {
+            return 0.0;
+        }
+        match &self.shape {
+            Shape::Box([x0, y0, x1, y1]) => {
+                let dx = (x0 - x).max(0.0).max(x - x1);
+                let dy = (y0 - y).max(0.0).max(y - y1);
+                dx.hypot(dy)
+            }
+            Shape::Polygon(v) => {
+                let mut best = f64::INFINITY;
+                let mut j = v.len().wrapping_sub(1);
+                for i in 0..v.len() {
+                    let ([ax, ay], [bx, by]) = (v[j], v[i]);
+                    let (ex, ey) = (bx - ax, by - ay);
+                    let len2 = ex * ex + ey * ey;
+                    let t = if len2 > 0.0 {
+                        (((x - ax) * ex + (y - ay) * ey) / len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    best = best.min((ax + t * ex - x).hypot(ay + t * ey - y));
+                    j = i;
+                }
+                best
+            }
+        }
+    }
+
     /// The cells whose centres lie inside, in increasing index order.
     pub fn cells(&self, g: &GridGeometry) -> Vec<u32> {
         let (x0, y0, x1, y1) = match &self.shape {
@@ -170,5 +202,24 @@ mod tests {
         };
         // centres 1.25 and 1.75 in x, 1.25..2.75 in y
         assert_eq!(b.cells(&g).len(), 2 * 4);
+    }
+
+    #[test]
+    fn distance_to_box_and_polygon() {
+        let b = Region {
+            name: "b".into(),
+            shape: Shape::Box([1.0, 1.0, 2.0, 3.0]),
+        };
+        assert_eq!(b.distance(1.5, 2.0), 0.0);
+        assert_eq!(b.distance(0.0, 2.0), 1.0); // left of the box
+        assert_eq!(b.distance(5.0, 7.0), 5.0); // 3-4-5 from the corner (2, 3)
+        let tri = Region {
+            name: "t".into(),
+            shape: Shape::Polygon(vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]),
+        };
+        assert_eq!(tri.distance(0.5, 0.5), 0.0);
+        assert_eq!(tri.distance(1.0, -3.0), 3.0); // below the edge y = 0
+        // Beyond the hypotenuse x + y = 2: (2, 2) is √2 from (1, 1).
+        assert!((tri.distance(2.0, 2.0) - 2f64.sqrt()).abs() < 1e-12);
     }
 }

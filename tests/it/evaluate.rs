@@ -2,6 +2,7 @@
 //! statistics on hand-made rows.
 
 use guider::evaluate::{summarise, TrialRow};
+use guider::metrics::{MetricsConfig, PhaseScores};
 
 #[test]
 fn evaluate_twice_gives_identical_files() {
@@ -31,10 +32,7 @@ fn evaluate_twice_gives_identical_files() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("Paired intent prediction results"));
     let trials_csv = String::from_utf8(a[0].clone()).unwrap();
     let mut lines = trials_csv.lines();
-    assert_eq!(
-        lines.next(),
-        Some("participant,task,phase,method,rtcp_s,stability_pct,correct_at_end")
-    );
+    assert_eq!(lines.next(), Some(guider::evaluate::TRIALS_HEADER));
     // Both participants, navigation scored for GUIDER and BOIR, sorted.
     let rows: Vec<&str> = lines.collect();
     assert!(rows.iter().any(|r| r.starts_with("P1,T1,navigation,boir,")));
@@ -44,10 +42,17 @@ fn evaluate_twice_gives_identical_files() {
     let first_p5 = rows.iter().position(|r| r.starts_with("P5")).unwrap();
     assert!(rows[..first_p5].iter().all(|r| r.starts_with("P1")));
     let summary = String::from_utf8(a[1].clone()).unwrap();
-    assert!(summary.starts_with(
-        "task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs\n"
-    ));
-    assert!(summary.contains("\npooled,navigation,rtcp_s,guider,boir,"));
+    assert!(summary.starts_with(&format!("{}\n", guider::evaluate::SUMMARY_HEADER)));
+    assert!(summary.contains("\npooled,navigation,rtcp_s,first_hold,cue,guider,boir,"));
+    assert!(summary.contains("\npooled,navigation,rtcp_s,until_end,cue,guider,boir,"));
+    assert!(summary.contains("\npooled,navigation,stability_pct,first_final_target,cue,guider,boir,"));
+    // GUIDER's alternative area readouts against the baseline, and in the table.
+    assert!(summary.contains("\npooled,navigation,rtcp_s,first_hold,cue,guider@hold,boir,"));
+    let table = String::from_utf8(a[2].clone()).unwrap();
+    for m in ["guider@contains", "guider@nearest", "guider@hold"] {
+        assert!(table.contains(&format!("### `{m}`")), "{m} missing from table.md");
+    }
+    assert!(table.contains("### Other reading: RTCP `until_end`, stability `first_final_target`"));
     // A folder without trials is a one-line error.
     let e = guider::evaluate::evaluate(d.path(), None, &d.path().join("c"), false)
         .unwrap_err()
@@ -61,9 +66,19 @@ fn row(p: u32, method: &str, rtcp: f64, stab: f64) -> TrialRow {
         task: "T1".into(),
         phase: "navigation",
         method: method.into(),
+        labels: "cue",
         rtcp_s: rtcp,
         stability_pct: stab,
         correct_at_end: true,
+        // The other readings: RTCP 1 s less, stability 10 points less.
+        scores: PhaseScores {
+            rtcp_first_hold_s: rtcp,
+            rtcp_until_end_s: rtcp - 1.0,
+            stability_first_correct_pct: stab,
+            stability_first_final_target_pct: stab - 10.0,
+            correct_at_end: true,
+            tied_pct: 0.0,
+        },
     }
 }
 
@@ -76,7 +91,7 @@ fn summary_pairs_by_participant_and_tests_exactly() {
         rows.push(row(p, "guider", 10.0 + 2.0 * p as f64, 90.0));
         rows.push(row(p, "boir", 10.0 + p as f64, 90.0));
     }
-    let s = summarise(&rows);
+    let s = summarise(&rows, &MetricsConfig::default());
     let rtcp = s
         .iter()
         .find(|r| r.task == "T1" && r.metric == "rtcp_s")
@@ -99,6 +114,21 @@ fn summary_pairs_by_participant_and_tests_exactly() {
         .find(|r| r.task == "pooled" && r.metric == "rtcp_s")
         .unwrap();
     assert_eq!(pooled.p2, rtcp.p2);
+    // The configured reading comes first; the other is beside it with its own values.
+    assert_eq!(rtcp.reading, "first_hold");
+    let until_end = s
+        .iter()
+        .find(|r| r.task == "T1" && r.metric == "rtcp_s" && r.reading == "until_end")
+        .unwrap();
+    assert_eq!((until_end.a.median, until_end.b.median), (15.0, 12.0));
+    // Configured the other way, `until_end` comes first.
+    let cfg = MetricsConfig {
+        rtcp_reading: guider::metrics::RtcpReading::UntilEnd,
+        ..MetricsConfig::default()
+    };
+    let s = summarise(&rows, &cfg);
+    let first = s.iter().find(|r| r.metric == "rtcp_s").unwrap();
+    assert_eq!((first.reading, first.a.median), ("until_end", 15.0));
 }
 
 /// Issue 6, item 2: every pipeline config under `configs/`, `configs/ablations/` and (every
@@ -128,7 +158,7 @@ fn every_pipeline_config_replays_a_short_trial() {
     ablations.sort();
     assert!(ablations.len() >= 12, "{ablations:?}");
     configs.extend(ablations);
-    let metrics = guider::metrics::MetricsConfig::default();
+    let metrics = MetricsConfig::default();
     // Sweep files: every variant they expand into.
     let mut plans = Vec::new();
     for c in &configs {
@@ -170,7 +200,11 @@ fn every_pipeline_config_replays_a_short_trial() {
         let scored = guider::replay::score(&r, &metrics);
         let guider_phases: Vec<&str> = scored
             .iter()
-            .filter(|s| s.method == "guider" && s.metrics.is_ok())
+            .filter(|s| {
+                s.method == "guider"
+                    && s.labels == guider::metrics::LabelSwitch::Cue
+                    && s.scores.is_ok()
+            })
             .map(|s| s.phase.name())
             .collect();
         assert_eq!(guider_phases, ["navigation", "manipulation"], "{c}");

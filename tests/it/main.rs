@@ -17,6 +17,7 @@ mod perceive_faults;
 mod perceive_tape_roll;
 mod perception_bench;
 mod pose_stability;
+mod readout;
 mod recording;
 mod registry;
 mod scheduler;
