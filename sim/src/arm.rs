@@ -1,9 +1,11 @@
 //! The manipulation phase of a simulated operator (paper §"Experimental Tasks": after the scan
 //! the operator moves the end effector to the object and commands the grasp; §"Manipulation
 //! Phase: Final Refinement via End-effector Motion" reads this TCP stream): reaches built from
-//! minimum-jerk sub-movements ([`crate::min_jerk`]) with tremor ([`crate::tremor`]) and
-//! hesitations, sampled at the TCP rate from `scan_end` (teleoperation resumes) on. The base stands
-//! still.
+//! minimum-jerk sub-movements ([`crate::min_jerk`]) and hesitations, sampled at the TCP rate from
+//! `scan_end` (teleoperation resumes) on. The base stands still. With `robot.arm_mode =
+//! "cartesian"` (the default, the paper's setup: "the manipulator accepted Cartesian end-effector
+//! targets") the TCP is exactly the sum of the sub-movements' minimum-jerk profiles; with
+//! `"hand"` the operator's tremor ([`crate::tremor`]) is added to it.
 //!
 //! One reach to an object (positions in base_link):
 //! 1. hesitation: a log-normal pause (median `arm.hesitation`);
@@ -27,6 +29,10 @@
 //! the try (median `arm.attempt_time` at the object); after the reaction delay the TCP lifts by the
 //! approach height and reaches for the new object.
 //!
+//! Every cue gives two events: `cue` at the cue (where the ground truth switches) and `reaction`
+//! at t_cue + ns(delay), the instant the new sub-movement (or the lift) starts, with the cue's
+//! time (`cue_ns`) and the new intended `region` and `object`.
+//!
 //! Orientation: the tool's z axis points down and the gripper is turned about the vertical
 //! towards the reach direction, q = R_z(ψ) R_x(π), ψ = atan2(y − y_s, x − x_s) from the shoulder.
 
@@ -43,13 +49,13 @@ use crate::task::{Cue, Trigger};
 use crate::tremor::Tremor;
 use crate::trial::{Event, TcpState, TruthChange};
 use crate::truth::object_geometry;
-use crate::world::World;
+use crate::world::{ArmMode, World};
 
 /// Height above an infeasible object's top where the try ends (m).
 const TRY_ABOVE_TOP: f64 = 0.03;
 /// Time from the end of the final descent to the grasp command (s).
 const GRASP_SETTLE: f64 = 0.3;
-/// Largest final position error (m): with tremor (≤ 1.3 · 3 · √(2/3) · 1 mm per axis) the TCP
+/// Largest final position error (m): even with hand tremor (≤ 1.3 · 3 · √(2/3) · 1 mm per axis) the TCP
 /// always ends within 2 cm of the grasp point.
 const MAX_FINAL_ERROR: f64 = 0.014;
 /// Standard deviation of the correction's residual per axis (m).
@@ -83,7 +89,8 @@ pub struct ArmSetup<'a> {
 pub struct ArmOutcome {
     /// TCP samples from `start_ns` to `end_ns`.
     pub tcp: Vec<TcpState>,
-    /// `cue` and `grasp_command` events.
+    /// `cue`, `reaction` and `grasp_command` events (in the order they were made; the trial
+    /// sorts them by time).
     pub events: Vec<Event>,
     /// Ground-truth changes at the manipulation cues.
     pub truth: Vec<TruthChange>,
@@ -244,34 +251,47 @@ pub fn manipulate(s: &ArmSetup, seed: &TrialSeed) -> Result<ArmOutcome, SimError
     let mut cue_i = 0usize;
     let t0 = s.start_ns + ns(d.lognormal(a.hesitation.max(1e-3), 0.4));
     let mut reach = primary(&mut moves, s, &mut d, home, t0, targets(s, &object)?.pre);
-    let record =
-        |events: &mut Vec<Event>, truth: &mut Vec<TruthChange>, cue: &Cue, t: i64, delay: f64| {
-            events.push(Event {
-                t_ns: t,
-                name: "cue".into(),
-                detail: json!({
-                    "cue": cue.name,
-                    "region": region_name,
-                    "object": cue.goal.object,
-                    "reaction_delay_s": delay,
-                }),
-            });
-            truth.push(TruthChange {
-                t_ns: t,
-                region: region_name.clone(),
-                object: cue.goal.object.clone(),
-            });
-        };
+    // A cue at `t` answered at `t_react`: the `cue` event and the truth change at the cue, the
+    // `reaction` event when the operator starts acting on it.
+    let record = |events: &mut Vec<Event>,
+                  truth: &mut Vec<TruthChange>,
+                  cue: &Cue,
+                  t: i64,
+                  t_react: i64,
+                  delay: f64| {
+        events.push(Event {
+            t_ns: t,
+            name: "cue".into(),
+            detail: json!({
+                "cue": cue.name,
+                "region": region_name,
+                "object": cue.goal.object,
+                "reaction_delay_s": delay,
+            }),
+        });
+        events.push(Event::reaction(
+            t_react,
+            &cue.name,
+            t,
+            &region_name,
+            cue.goal.object.as_deref(),
+        ));
+        truth.push(TruthChange {
+            t_ns: t,
+            region: region_name.clone(),
+            object: cue.goal.object.clone(),
+        });
+    };
     let grasp_ns = loop {
         if let Some(cue) = s.cues.get(cue_i) {
             if let Trigger::ReachFraction(f) = cue.trigger {
                 let t_cue =
                     on_grid(reach.start + ((reach.end - reach.start) as f64 * f).round() as i64);
                 let delay = d_react.lognormal(nav.reaction_delay.max(1e-3), nav.reaction_spread);
-                record(&mut events, &mut truth, cue, t_cue, delay);
+                let t_react = t_cue + ns(delay);
+                record(&mut events, &mut truth, cue, t_cue, t_react, delay);
                 cue_i += 1;
                 object = cue.goal.object.clone().unwrap_or(object);
-                let t_react = t_cue + ns(delay);
                 moves.retain(|m| m.t0_ns < t_react);
                 let intended = destination(home, &moves);
                 let pre = targets(s, &object)?.pre;
@@ -323,10 +343,10 @@ pub fn manipulate(s: &ArmSetup, seed: &TrialSeed) -> Result<ArmOutcome, SimError
             if cue.trigger == Trigger::ReachArrival {
                 let t_cue = on_grid(arrive + ns(d.lognormal(a.attempt_time.max(1e-3), 0.3)));
                 let delay = d_react.lognormal(nav.reaction_delay.max(1e-3), nav.reaction_spread);
-                record(&mut events, &mut truth, cue, t_cue, delay);
+                let t_react = t_cue + ns(delay);
+                record(&mut events, &mut truth, cue, t_cue, t_react, delay);
                 cue_i += 1;
                 object = cue.goal.object.clone().unwrap_or(object);
-                let t_react = t_cue + ns(delay);
                 moves.push(SubMovement {
                     t0_ns: t_react,
                     duration_ns: ns(0.8),
@@ -352,14 +372,17 @@ pub fn manipulate(s: &ArmSetup, seed: &TrialSeed) -> Result<ArmOutcome, SimError
     });
     let end_ns = grasp_ns + s.tail_ns.max(0);
     let shoulder = robot.arm_shoulder;
+    let hand = robot.arm_mode == ArmMode::Hand;
     let n = ((end_ns - s.start_ns) / period) as usize + 1;
     let mut tcp = Vec::with_capacity(n);
     for j in 0..n {
         let t = s.start_ns + j as i64 * period;
-        let p = add(
-            position(home, &moves, t),
-            tremor.at((t - s.start_ns) as f64 * 1e-9),
-        );
+        let commanded = position(home, &moves, t);
+        let p = if hand {
+            add(commanded, tremor.at((t - s.start_ns) as f64 * 1e-9))
+        } else {
+            commanded
+        };
         let xy = s.rest.apply([p[0], p[1]]);
         let psi = (p[1] - shoulder[1]).atan2(p[0] - shoulder[0]);
         let q = UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, psi);

@@ -67,4 +67,4 @@ pub use pose2::Pose2;
 pub use simulate::{simulate, simulate_with};
 pub use task::{Task, TaskSpec};
 pub use trial::{Event, OdomState, RegionTruth, TcpState, Trial, TruthChange, TruthObject, View};
-pub use world::{World, WorldSpec};
+pub use world::{ArmMode, World, WorldSpec};

@@ -26,7 +26,8 @@
 //!   `nav_contact`.
 //!
 //! A cue is recorded (and the ground truth switches) when its trigger fires; the operator acts on
-//! it after a log-normal reaction delay: replans from where the robot is and drives on. The route
+//! it after a log-normal reaction delay (rounded to whole odometry periods): replans from where
+//! the robot is and drives on. That instant is recorded as a `reaction` event. The route
 //! of each leg is the grid planner's ([`crate::planner`], with the style's cost) to the region's
 //! pre-approach point, smoothed, then straight to the approach pose.
 
@@ -64,7 +65,7 @@ const MAX_REPLANS: u32 = 20;
 pub struct NavOutcome {
     /// Odometry from t = 0 up to and including `nav_contact`.
     pub odom: Vec<OdomState>,
-    /// Events (`cue`, `arrival`, `nav_contact`).
+    /// Events (`cue`, `reaction`, `arrival`, `nav_contact`).
     pub events: Vec<Event>,
     /// Ground-truth changes (the start instruction and every navigation cue).
     pub truth: Vec<TruthChange>,
@@ -208,7 +209,8 @@ pub fn drive(
         until: ticks(style.start_delay),
     };
     let mut next_cue = 0usize;
-    let mut pending: Vec<(u64, usize)> = Vec::new();
+    // Cues heard but not yet acted on: (tick of the reaction, cue index, cue time).
+    let mut pending: Vec<(u64, usize, i64)> = Vec::new();
     let mut last_pause_end = 0u64;
     let mut blocked_ticks = 0u32;
     let mut replans = 0u32;
@@ -309,13 +311,13 @@ pub fn drive(
                     region: region_name(cue.goal.region),
                     object: cue.goal.object.clone(),
                 });
-                pending.push((k + ticks(delay), next_cue));
+                pending.push((k + ticks(delay), next_cue, t_ns));
                 next_cue += 1;
             }
         }
 
         // The operator acts on a cue.
-        while let Some(&(due, ci)) = pending.first() {
+        while let Some(&(due, ci, cue_ns)) = pending.first() {
             if due > k {
                 break;
             }
@@ -323,6 +325,13 @@ pub fn drive(
             let cue = &task.nav_cues[ci];
             region = cue.goal.region;
             object = cue.goal.object.clone();
+            events.push(Event::reaction(
+                t_ns,
+                &cue.name,
+                cue_ns,
+                &region_name(region),
+                object.as_deref(),
+            ));
             leg = plan_leg(world, &cost, [st.pose.x, st.pose.y], region)?;
             s = 0.0;
             overshoot = draw_overshoot(&mut d_over);

@@ -110,14 +110,38 @@ pub struct RegionTruth {
 pub struct Event {
     /// Time (ns since the trial start).
     pub t_ns: i64,
-    /// `nav_contact`, `scan_start`, `scan_end`, `cue`, `grasp_command`, or `arrival` (at a goal
-    /// that a cue then redirects from).
+    /// `nav_contact`, `scan_start`, `scan_end`, `cue`, `reaction` (the operator starts acting
+    /// on a cue), `grasp_command`, or `arrival` (at a goal that a cue then redirects from).
     pub name: String,
     /// Details as JSON (e.g. a cue's name and new goal).
     pub detail: serde_json::Value,
 }
 
 impl Event {
+    /// The `reaction` event: at `t_ns` the simulated operator starts acting on cue `cue` given
+    /// at `cue_ns` (the instant the behaviour changes: t_cue + the reaction delay, on the
+    /// odometry grid in navigation, to the nanosecond in manipulation), heading for `region`
+    /// and `object` (the goal the ground truth switched to at the cue; `object` null when the
+    /// cue names none). Detail: `{"cue", "cue_ns", "region", "object"}`.
+    pub fn reaction(
+        t_ns: i64,
+        cue: &str,
+        cue_ns: i64,
+        region: &str,
+        object: Option<&str>,
+    ) -> Event {
+        Event {
+            t_ns,
+            name: "reaction".into(),
+            detail: serde_json::json!({
+                "cue": cue,
+                "cue_ns": cue_ns,
+                "region": region,
+                "object": object,
+            }),
+        }
+    }
+
     /// The event as one JSON object `{"t_ns", "name", "detail"}` (the payload of a
     /// std_msgs/String on the event topic).
     pub fn to_json(&self) -> serde_json::Value {

@@ -133,6 +133,28 @@ pub struct RobotSpec {
     /// [0.45, 0.0, 1.05]; within `arm_reach` of the shoulder.
     #[serde(default = "default_home")]
     pub tcp_home: [f64; 3],
+    /// How the arm executes the operator's reaches in the manipulation phase (no paper symbol;
+    /// paper §"Experimental Evaluation": "the manipulator accepted Cartesian end-effector
+    /// targets"): `"cartesian"` (the TCP follows the commanded targets through the controller's
+    /// minimum-jerk profile, without tremor) or `"hand"` (the operator's hand tremor of the
+    /// style's `tremor_rms` at `tremor_frequency` reaches the TCP too, a robustness style).
+    /// Default `"cartesian"`; one of `"cartesian"`, `"hand"`.
+    #[serde(default)]
+    pub arm_mode: ArmMode,
+}
+
+/// How the arm executes the operator's reaches (`robot.arm_mode`): the same sub-movements,
+/// corrections, reaction delays and attempts either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmMode {
+    /// The manipulator accepts Cartesian end-effector targets and moves to them on its
+    /// controller's minimum-jerk profile: the TCP carries no hand tremor (the paper's setup).
+    #[default]
+    Cartesian,
+    /// The TCP follows the operator's hand: the minimum-jerk sub-movements plus the style's
+    /// physiological tremor ([`crate::tremor`]).
+    Hand,
 }
 
 fn default_radius() -> f64 {

@@ -8,5 +8,6 @@ mod determinism;
 mod ground_truth;
 mod manipulation;
 mod navigation;
+mod reactions;
 mod sensing;
 mod styles;
