@@ -141,7 +141,8 @@ style_part! {
         /// and 14 mm in norm);
         /// range [0, 0.006].
         final_error: 0.0 true, 0.006 true;
-        /// RMS amplitude of physiological tremor per axis (m); range [0, 0.001].
+        /// RMS amplitude of physiological tremor per axis (m; reaches the TCP only with the
+        /// world's `robot.arm_mode = "hand"`); range [0, 0.001].
         tremor_rms: 0.0 true, 0.001 true;
         /// Centre frequency of the tremor (Hz); range [8, 12].
         tremor_frequency: 8.0 true, 12.0 true;

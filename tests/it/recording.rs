@@ -103,6 +103,26 @@ fn a_trial_written_and_read_back_gives_the_same_samples() {
         .collect();
     assert_eq!(intents, want);
     assert_eq!(r.cues.len(), t.events_named("cue").count());
+    // Each cue's reaction reaches the events topic with its detail: the cue's time and the new
+    // goal (T5: the coffee can at R2, then the fruit).
+    let reactions: Vec<&serde_json::Value> = r
+        .events
+        .iter()
+        .filter(|(_, v)| v["event"] == "reaction")
+        .map(|(_, v)| &v["detail"])
+        .collect();
+    let cues: Vec<i64> = t.events_named("cue").map(|e| e.t_ns).collect();
+    assert_eq!(reactions.len(), 2);
+    for (d, (cue, object)) in reactions
+        .iter()
+        .zip(cues.iter().zip(["coffee_can", "fruit"]))
+    {
+        assert_eq!(d["cue_ns"].as_i64(), Some(*cue));
+        assert_eq!(
+            (d["region"].as_str(), d["object"].as_str()),
+            (Some("R2"), Some(object))
+        );
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use guider_core::grid::{CellClass, MapContext};
 use guider_sim::shape_extent::min_horizontal_width;
-use guider_sim::{defaults, Population, SimError, Task, World};
+use guider_sim::{defaults, ArmMode, Population, SimError, Task, World};
 
 use crate::common::world;
 
@@ -270,6 +270,23 @@ fn invalid_worlds_name_the_key() {
     let e = world_err(&sealed);
     assert_eq!(e.key(), Some("regions[2].approach"), "{e}");
     assert!(e.to_string().contains("cannot be reached"), "{e}");
+    // The arm mode: "cartesian" (the default, as the file spells it) or "hand"; any other
+    // value is refused with the valid ones.
+    assert_eq!(world().spec().robot.arm_mode, ArmMode::Cartesian);
+    let mode = "arm_mode = \"cartesian\"";
+    let hand = World::from_toml_str(&replace_once(w, mode, "arm_mode = \"hand\"")).unwrap();
+    assert_eq!(hand.spec().robot.arm_mode, ArmMode::Hand);
+    let unset = World::from_toml_str(&replace_once(w, mode, "")).unwrap();
+    assert_eq!(unset.spec().robot.arm_mode, ArmMode::Cartesian);
+    let e = world_err(&replace_once(w, mode, "arm_mode = \"tremor\""));
+    let msg = e.to_string();
+    assert!(
+        matches!(e, SimError::Parse { .. })
+            && msg.contains("arm_mode")
+            && msg.contains("`cartesian`")
+            && msg.contains("`hand`"),
+        "{e}"
+    );
     // Unknown keys are refused by the parser, which names them.
     let e = world_err(&replace_once(w, "[map]\n", "[map]\ncolour = 3\n"));
     assert!(
