@@ -55,8 +55,8 @@ use crate::world::{ArmMode, World};
 const TRY_ABOVE_TOP: f64 = 0.03;
 /// Time from the end of the final descent to the grasp command (s).
 const GRASP_SETTLE: f64 = 0.3;
-/// Largest final position error (m): even with hand tremor (≤ 1.3 · 3 · √(2/3) · 1 mm per axis) the TCP
-/// always ends within 2 cm of the grasp point.
+/// Largest final position error (m): even with hand tremor (≤ 1.3 · 3 · √(2/3) · 1 mm per
+/// axis) the TCP always ends within 2 cm of the grasp point.
 const MAX_FINAL_ERROR: f64 = 0.014;
 /// Standard deviation of the correction's residual per axis (m).
 const CORRECTION_RESIDUAL: f64 = 0.002;

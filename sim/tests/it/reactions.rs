@@ -15,7 +15,7 @@ fn answers<'a>(t: &'a Trial, cue: &Event) -> Vec<&'a Event> {
 }
 
 /// The reaction to the `i`-th cue of `t`.
-fn reaction<'a>(t: &'a Trial, i: usize) -> (&'a Event, &'a Event) {
+fn reaction(t: &Trial, i: usize) -> (&Event, &Event) {
     let cue = t.events_named("cue").nth(i).expect("cue");
     let r = answers(t, cue);
     assert_eq!(r.len(), 1, "P{} {}: {r:?}", t.participant, t.task);
