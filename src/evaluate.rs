@@ -565,7 +565,9 @@ fn table_md(summary: &[SummaryRow], rows: &[TrialRow], cfg: &MetricsConfig) -> S
 pub fn study(out: &Path, seed: u64, participants: u32, progress: bool) -> Result<String, CliError> {
     let trials = out.join("trials");
     let stamp = trials.join("study.json");
-    let want = serde_json::json!({"participants": participants, "tasks": ["T1", "T2", "T3", "T4", "T5"], "seed": seed, "guider": env!("CARGO_PKG_VERSION")});
+    // `trials` names what the simulator writes (issue 14: Cartesian arm, `reaction` events), so
+    // that trials from an older simulator are not reused.
+    let want = serde_json::json!({"participants": participants, "tasks": ["T1", "T2", "T3", "T4", "T5"], "seed": seed, "guider": env!("CARGO_PKG_VERSION"), "trials": 2});
     let cached = std::fs::read_to_string(&stamp)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
