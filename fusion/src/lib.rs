@@ -9,6 +9,7 @@ pub mod boir;
 pub mod decay;
 pub mod eef_evolution;
 pub mod forecast_baseline;
+pub mod goal_prediction;
 pub mod lazy_grid;
 pub mod motion_layer;
 pub mod synergy_layer;
