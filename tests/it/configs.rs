@@ -75,6 +75,7 @@ fn built_in_default_is_configs_guider_toml() {
             "cascade",
             "pool",
             "forecast",
+            "goal_prediction",
             "synergy",
             "map",
             "area_prior",
@@ -172,7 +173,7 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 21);
+    assert_eq!(plan.stages.len(), 22);
 }
 
 #[test]

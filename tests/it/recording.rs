@@ -471,7 +471,11 @@ fn replay_writes_the_timeline_and_scores_both_phases_the_same_way_twice() {
     }
     assert_eq!(m["area_at_snapshot"]["region"], "R3");
     // The baselines are scored on their own phase, the same way.
-    for (method, phase) in [("boir", "navigation"), ("forecast", "manipulation")] {
+    for (method, phase) in [
+        ("boir", "navigation"),
+        ("forecast", "manipulation"),
+        ("goal_prediction", "manipulation"),
+    ] {
         let p = &m["methods"][method][phase];
         let s = p["stability_pct"].as_f64().unwrap();
         assert!((0.0..=100.0).contains(&s), "{method}: {p}");
