@@ -385,11 +385,13 @@ pub fn goal_posterior(
     temperature: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), NoPrediction> {
     let finite3 = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
-    if !(finite3(&seg.start) && finite3(&seg.end) && seg.cost.is_finite())
-        || !goals.iter().all(finite3)
-        || log_prior.iter().any(|l| l.is_nan() || *l == f64::INFINITY)
-        || log_prior.len() != goals.len()
-    {
+    let finite = finite3(&seg.start)
+        && finite3(&seg.end)
+        && seg.cost.is_finite()
+        && goals.iter().all(finite3);
+    let priors_ok = log_prior.len() == goals.len()
+        && log_prior.iter().all(|l| !l.is_nan() && *l < f64::INFINITY);
+    if !(finite && priors_ok) {
         return Err(NoPrediction::NotFinite);
     }
     let log_lik: Vec<f64> = goals
