@@ -258,7 +258,11 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
             // The method column repeats GUIDER's name; the variant is the arm.
             let mut g = r.clone();
             g.method = "guider".into();
-            csv += &format!("{},{}\n", csv_name(&r.method), crate::evaluate::trial_fields(&g));
+            csv += &format!(
+                "{},{}\n",
+                csv_name(&r.method),
+                crate::evaluate::trial_fields(&g)
+            );
         }
     }
     let f = args.out.join("trials.csv");
@@ -295,7 +299,10 @@ pub fn ablate(args: &AblateArgs<'_>) -> Result<String, CliError> {
             let key = if s.is_configured(&cfg) {
                 format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric)
             } else {
-                format!("{}|{}|{}|{}|{}", a.name, s.task, s.phase, s.metric, s.reading)
+                format!(
+                    "{}|{}|{}|{}|{}",
+                    a.name, s.task, s.phase, s.metric, s.reading
+                )
             };
             let seed = args.seed ^ fnv1a(&key);
             let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();

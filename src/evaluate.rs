@@ -358,7 +358,11 @@ pub fn paired_values(
 
 /// Like [`summarise`] with `method_a` in GUIDER's place: every other method of a phase is
 /// compared with it.
-pub fn summarise_against(rows: &[TrialRow], method_a: &str, cfg: &MetricsConfig) -> Vec<SummaryRow> {
+pub fn summarise_against(
+    rows: &[TrialRow],
+    method_a: &str,
+    cfg: &MetricsConfig,
+) -> Vec<SummaryRow> {
     let mut tasks: Vec<String> = rows.iter().map(|r| r.task.clone()).collect();
     tasks.sort();
     tasks.dedup();
@@ -477,7 +481,11 @@ fn table_block(
     if s.is_empty() {
         return s;
     }
-    let a = if method_a == "guider" { "GUIDER" } else { method_a };
+    let a = if method_a == "guider" {
+        "GUIDER"
+    } else {
+        method_a
+    };
     format!(
         "| task | baseline | n | RTCP {a} | RTCP baseline | p₂ / p₁ / r | stability {a} | stability baseline | p₂ / p₁ / r |\n|---|---|---|---|---|---|---|---|---|\n{s}"
     )
@@ -501,7 +509,9 @@ fn tied_line(rows: &[TrialRow], phase: &str, labels: &str) -> String {
                 .collect();
             let ok = all.iter().filter(|r| r.correct_at_end).count();
             let tied: Vec<f64> = all.iter().map(|r| r.scores.tied_pct).collect();
-            let med = crate::stats::median_mad(&tied).map(|x| x.median).unwrap_or(0.0);
+            let med = crate::stats::median_mad(&tied)
+                .map(|x| x.median)
+                .unwrap_or(0.0);
             format!("{m} {ok}/{} (tied {med:.1} %)", all.len())
         })
         .collect();
@@ -520,7 +530,11 @@ fn table_md(summary: &[SummaryRow], rows: &[TrialRow], cfg: &MetricsConfig) -> S
         if !summary.iter().any(|r| r.phase == phase) {
             continue;
         }
-        let title = if phase == "navigation" { "Navigation" } else { "Manipulation" };
+        let title = if phase == "navigation" {
+            "Navigation"
+        } else {
+            "Manipulation"
+        };
         let baseline = |b: &str| !is_guider_reading(b);
         s += &format!(
             "## {title}\n\nRTCP `{r0}`, stability `{s0}`, labels switching at the {l0} (the configured readings).\n\n"
@@ -540,7 +554,13 @@ fn table_md(summary: &[SummaryRow], rows: &[TrialRow], cfg: &MetricsConfig) -> S
         readings.dedup();
         for m in readings {
             s += &format!("### `{m}` (another readout of GUIDER's belief)\n\n");
-            s += &table_block(summary, phase, m, |b| b != "guider" && baseline(b), (r0, s0, l0));
+            s += &table_block(
+                summary,
+                phase,
+                m,
+                |b| b != "guider" && baseline(b),
+                (r0, s0, l0),
+            );
             s.push('\n');
         }
         // The other readings beneath.

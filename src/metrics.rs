@@ -152,8 +152,10 @@ impl RtcpReading {
 
 impl StabilityStart {
     /// Both, the default first.
-    pub const ALL: [StabilityStart; 2] =
-        [StabilityStart::FirstCorrect, StabilityStart::FirstFinalTarget];
+    pub const ALL: [StabilityStart; 2] = [
+        StabilityStart::FirstCorrect,
+        StabilityStart::FirstFinalTarget,
+    ];
 
     /// `first_correct` or `first_final_target`.
     pub fn name(self) -> &'static str {
@@ -248,8 +250,7 @@ impl MetricsConfig {
         let Some(sec) = plan.sections.get("metrics") else {
             return Ok(Self::default());
         };
-        let cfg: Self =
-            guider_core::params::parse(&sec.table).map_err(|e| sec.param_error(e))?;
+        let cfg: Self = guider_core::params::parse(&sec.table).map_err(|e| sec.param_error(e))?;
         cfg.validate().map_err(|e| match e {
             MetricsError::Config { key, msg } => sec.error(&key, msg),
             other => sec.error("", other.to_string()),

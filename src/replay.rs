@@ -181,7 +181,7 @@ type TruthChange = (i64, Option<String>, Option<String>);
 /// The intended-target changes of a recording (its `intent` labels, in time order) under a label
 /// switch: at the cue as recorded, or moved to the operator's reaction (the `reaction` event
 /// whose `cue_ns` is the change's time; a change without one stays). `None` for `reaction` when
-/// the recording has no `reaction` event.
+/// the recording has no `reaction` event (`detail.cue_ns` names the cue it answers).
 pub fn truth_changes(
     rec: &Recording,
     switch: crate::metrics::LabelSwitch,
@@ -203,7 +203,7 @@ pub fn truth_changes(
             .events
             .iter()
             .filter(|(_, v)| v["event"] == "reaction")
-            .filter_map(|(t, v)| v["cue_ns"].as_i64().map(|c| (c, *t)))
+            .filter_map(|(t, v)| v["detail"]["cue_ns"].as_i64().map(|c| (c, *t)))
             .collect();
         if reactions.is_empty() {
             return None;
@@ -229,7 +229,10 @@ fn truth_at(changes: &[TruthChange], t: i64) -> (Option<String>, Option<String>)
 }
 
 /// What a belief over labels predicts, by label name, and whether it was tied.
-fn read_pick(b: &guider_core::ObjectBelief, name: impl Fn(&str) -> String) -> (Option<String>, bool) {
+fn read_pick(
+    b: &guider_core::ObjectBelief,
+    name: impl Fn(&str) -> String,
+) -> (Option<String>, bool) {
     match b.pick() {
         guider_core::Pick::One(i) => (Some(name(&b.ids[i])), false),
         guider_core::Pick::Tie => (None, true),

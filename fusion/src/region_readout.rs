@@ -204,7 +204,11 @@ impl RegionReadout {
 /// when the maximum is not positive. The peak is already over known free cells (occupied ones
 /// join only when the Synergy Map lets them, `peak_on_occupied`), so the tied set is every
 /// candidate at the peak's value that is not unknown.
-pub fn tied_maximum(grid: &dyn GridBelief, map: &MapContext, scratch: &mut Vec<u32>) -> Vec<[f64; 2]> {
+pub fn tied_maximum(
+    grid: &dyn GridBelief,
+    map: &MapContext,
+    scratch: &mut Vec<u32>,
+) -> Vec<[f64; 2]> {
     let Some(peak) = grid.peak() else {
         return Vec::new();
     };
@@ -326,7 +330,10 @@ mod tests {
         // 0.8 m from R1 (beyond r_infl = 0.75) and 1.2 m from R2: nothing.
         assert_eq!(readout(Rule::Nearest).read(&[[1.8, 0.5]]), Named::Nothing);
         // Exactly 0.75 m counts.
-        assert_eq!(readout(Rule::Nearest).read(&[[1.75, 0.5]]), Named::Region(0));
+        assert_eq!(
+            readout(Rule::Nearest).read(&[[1.75, 0.5]]),
+            Named::Region(0)
+        );
         // Nearer R2 than R1: R2.
         assert_eq!(readout(Rule::Nearest).read(&[[2.5, 0.5]]), Named::Region(1));
         let mut h = readout(Rule::Hold);
@@ -365,14 +372,16 @@ mod tests {
         assert_eq!(r.belief(&named).p, vec![0.0, 0.0]);
         assert_eq!(r.belief(&named).pick(), guider_core::Pick::Tie);
         assert_eq!(r.belief(&Named::Nothing).pick(), guider_core::Pick::Silent);
-        assert_eq!(r.belief(&Named::Region(1)).pick(), guider_core::Pick::One(1));
+        assert_eq!(
+            r.belief(&Named::Region(1)).pick(),
+            guider_core::Pick::One(1)
+        );
     }
 
     #[test]
     fn config_rejects_bad_values() {
-        let bad: Result<RegionReadoutConfig, _> = params::parse(
-            &toml::from_str::<toml::Table>("rule = \"inside\"").unwrap(),
-        );
+        let bad: Result<RegionReadoutConfig, _> =
+            params::parse(&toml::from_str::<toml::Table>("rule = \"inside\"").unwrap());
         assert!(bad.is_err());
         let c = RegionReadoutConfig {
             max_distance: f64::NAN,

@@ -954,7 +954,13 @@ fn plan(path: &Path, loaded: Loaded, registry: &Registry) -> Result<Plan, Config
             if spec.plugins.is_empty() {
                 program_sections.insert(
                     spec.name.to_string(),
-                    located_section(&loaded.origins, path, spec.name, toml::Table::new(), spec.params),
+                    located_section(
+                        &loaded.origins,
+                        path,
+                        spec.name,
+                        toml::Table::new(),
+                        spec.params,
+                    ),
                 );
             }
             continue;

@@ -26,9 +26,7 @@ pub mod registry;
 pub mod schedule;
 pub mod vision;
 
-pub use belief::{
-    GridBelief, Kinematics, ObjectBelief, Output, Peak, Pick, PortKind, SparseField,
-};
+pub use belief::{GridBelief, Kinematics, ObjectBelief, Output, Peak, Pick, PortKind, SparseField};
 pub use config::{
     load_config, load_config_str, load_variants, Compared, Phase, Plan, Section, Variant,
 };

@@ -219,7 +219,7 @@ mod tests {
         };
         assert_eq!(tri.distance(0.5, 0.5), 0.0);
         assert_eq!(tri.distance(1.0, -3.0), 3.0); // below the edge y = 0
-        // Beyond the hypotenuse x + y = 2: (2, 2) is √2 from (1, 1).
+                                                  // Beyond the hypotenuse x + y = 2: (2, 2) is √2 from (1, 1).
         assert!((tri.distance(2.0, 2.0) - 2f64.sqrt()).abs() < 1e-12);
     }
 }

@@ -17,18 +17,19 @@ fn arm_rows(trials_csv: &str, variant: &str) -> Vec<String> {
         .collect()
 }
 
-/// GUIDER's rows of evaluate's trials.csv, in ablate's column order.
+/// GUIDER's rows of evaluate's trials.csv under the configured label switch (`cue`): ablate
+/// writes the same fields after its variant column.
 fn evaluate_rows(trials: &Path, config: Option<&Path>, out: &Path) -> Vec<String> {
     guider::evaluate::evaluate(trials, config, out, false).unwrap();
     std::fs::read_to_string(out.join("trials.csv"))
         .unwrap()
         .lines()
         .skip(1)
-        .filter_map(|l| {
+        .filter(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[3] == "guider")
-                .then(|| format!("{},{},{},{},{},{}", f[0], f[1], f[2], f[4], f[5], f[6]))
+            f[3] == "guider" && f[4] == "cue"
         })
+        .map(str::to_string)
         .collect()
 }
 
@@ -75,7 +76,7 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("variant,task,phase,metric,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs,ci_lo,ci_hi")
+        Some("variant,task,phase,metric,reading,labels,method_a,method_b,median_a,mad_a,median_b,mad_b,n,p2,p1,r_bs,ci_lo,ci_hi")
     );
     let names: std::collections::BTreeSet<&str> =
         lines.map(|l| l.split(',').next().unwrap()).collect();
@@ -98,7 +99,7 @@ fn ablate_pairs_variants_with_the_base_and_shares_perception_exactly() {
         .lines()
         .find(|l| {
             l.starts_with(
-                "r:stages.synergy.r_syn=0.15,pooled,navigation,stability_pct,guider,base,",
+                "r:stages.synergy.r_syn=0.15,pooled,navigation,stability_pct,first_correct,cue,guider,base,",
             )
         })
         .unwrap();

@@ -35,7 +35,7 @@ fn check_accepts_the_default_and_prints_the_plan() {
     let cfg = crate::root().join("configs/guider.toml");
     let (code, out, _) = guider(&["check", cfg.to_str().unwrap()]);
     assert_eq!(code, 0);
-    assert!(out.contains("ok (23 stages)"), "{out}");
+    assert!(out.contains("ok (26 stages)"), "{out}");
     let (code, out, _) = guider(&["check", cfg.to_str().unwrap(), "--print-plan"]);
     assert_eq!(code, 0);
     assert!(

@@ -78,6 +78,9 @@ fn built_in_default_is_configs_guider_toml() {
             "goal_prediction",
             "synergy",
             "map",
+            "area_contains",
+            "area_hold",
+            "area_nearest",
             "area_prior",
             "tcp_kinematics",
             "eef"
@@ -173,7 +176,7 @@ fn disabling_a_stage_removes_it() {
     ))
     .unwrap();
     assert!(plan.stage_index("synergy").is_none());
-    assert_eq!(plan.stages.len(), 22);
+    assert_eq!(plan.stages.len(), 25);
 }
 
 #[test]

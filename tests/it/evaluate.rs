@@ -45,12 +45,17 @@ fn evaluate_twice_gives_identical_files() {
     assert!(summary.starts_with(&format!("{}\n", guider::evaluate::SUMMARY_HEADER)));
     assert!(summary.contains("\npooled,navigation,rtcp_s,first_hold,cue,guider,boir,"));
     assert!(summary.contains("\npooled,navigation,rtcp_s,until_end,cue,guider,boir,"));
-    assert!(summary.contains("\npooled,navigation,stability_pct,first_final_target,cue,guider,boir,"));
+    assert!(
+        summary.contains("\npooled,navigation,stability_pct,first_final_target,cue,guider,boir,")
+    );
     // GUIDER's alternative area readouts against the baseline, and in the table.
     assert!(summary.contains("\npooled,navigation,rtcp_s,first_hold,cue,guider@hold,boir,"));
     let table = String::from_utf8(a[2].clone()).unwrap();
     for m in ["guider@contains", "guider@nearest", "guider@hold"] {
-        assert!(table.contains(&format!("### `{m}`")), "{m} missing from table.md");
+        assert!(
+            table.contains(&format!("### `{m}`")),
+            "{m} missing from table.md"
+        );
     }
     assert!(table.contains("### Other reading: RTCP `until_end`, stability `first_final_target`"));
     // A folder without trials is a one-line error.

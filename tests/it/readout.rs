@@ -44,16 +44,16 @@ fn readouts_predict_nothing_before_evidence_and_on_ties() {
         .find(|o| (o.x - odom0.x).hypot(o.y - odom0.y) >= 0.3)
         .unwrap();
     assert!(r.timeline[named].t_ns >= moved.t_ns);
-    // BOIR starts from a uniform posterior over the regions: a tie, so no prediction.
-    let boir = method("boir");
-    assert_eq!(first.compare[boir], None);
-    assert!(first.compare_tied[boir], "BOIR's uniform start is a tie");
     // The forecast's "cannot predict yet" (uniform) at the manipulation start is no prediction.
     let fc = method("forecast");
     let start = r.recording.manip_start_ns.unwrap();
     let at_start = r.timeline.iter().find(|row| row.t_ns >= start).unwrap();
     assert_eq!(at_start.compare[fc], None);
     assert!(at_start.compare_tied[fc]);
+    // Goal prediction's first sample has Q = S: every goal equally likely, a tie.
+    let gp = method("goal_prediction");
+    assert_eq!(at_start.compare[gp], None);
+    assert!(at_start.compare_tied[gp]);
     // Everywhere: a tied tick predicts nothing, for every method.
     for row in &r.timeline {
         for (p, tied) in row.compare.iter().zip(&row.compare_tied) {
@@ -68,7 +68,10 @@ fn readouts_predict_nothing_before_evidence_and_on_ties() {
     for row in &r.timeline {
         if let Some(([x, y], _)) = row.nav {
             let cell = g.cell_at(x, y).unwrap();
-            assert!(map.peak_eligible(cell), "peak at ({x}, {y}) is not known free");
+            assert!(
+                map.peak_eligible(cell),
+                "peak at ({x}, {y}) is not known free"
+            );
         }
     }
 }
@@ -85,7 +88,10 @@ fn the_metrics_table_is_checked_and_chooses_the_reading() {
     let base = crate::root().join("configs/guider.toml");
     let extends = format!("extends = {:?}\n", base.display().to_string());
     // An unknown key: one line naming the file, line and key; exit 2.
-    let bad = write("bad.toml", &format!("{extends}[metrics]\nrtcp = \"until_end\"\n"));
+    let bad = write(
+        "bad.toml",
+        &format!("{extends}[metrics]\nrtcp = \"until_end\"\n"),
+    );
     let o = std::process::Command::new(bin)
         .args(["check"])
         .arg(&bad)
@@ -94,9 +100,15 @@ fn the_metrics_table_is_checked_and_chooses_the_reading() {
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(e.trim().lines().count(), 1, "{e}");
-    assert!(e.contains("bad.toml:3") && e.contains("metrics.rtcp"), "{e}");
+    assert!(
+        e.contains("bad.toml:3") && e.contains("metrics.rtcp"),
+        "{e}"
+    );
     // A bad value: named with its line.
-    let bad = write("bad2.toml", &format!("{extends}[metrics]\nlabel_switch = \"later\"\n"));
+    let bad = write(
+        "bad2.toml",
+        &format!("{extends}[metrics]\nlabel_switch = \"later\"\n"),
+    );
     let o = std::process::Command::new(bin)
         .args(["check"])
         .arg(&bad)
@@ -131,7 +143,11 @@ fn the_metrics_table_is_checked_and_chooses_the_reading() {
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
         assert_eq!(f[col("rtcp_s")], f[col("rtcp_until_end_s")], "{l}");
-        assert_eq!(f[col("stability_pct")], f[col("stability_first_correct_pct")], "{l}");
+        assert_eq!(
+            f[col("stability_pct")],
+            f[col("stability_first_correct_pct")],
+            "{l}"
+        );
         // first_hold ≥ until_end always (paper-notes V1).
         let fh: f64 = f[col("rtcp_first_hold_s")].parse().unwrap();
         let ue: f64 = f[col("rtcp_until_end_s")].parse().unwrap();
@@ -142,4 +158,95 @@ fn the_metrics_table_is_checked_and_chooses_the_reading() {
     let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     let first = summary.lines().nth(1).unwrap();
     assert!(first.contains(",rtcp_s,until_end,"), "{first}");
+}
+
+/// BOIR's posterior is a tie when two goals are mirror images about the robot's heading: its
+/// belief then names no region (before issue 14 the first goal won).
+#[test]
+fn boir_tied_between_mirror_goals_predicts_nothing() {
+    use guider_core::{GridGeometry, ObjectBelief, OccupancyGrid, Pick};
+    use guider_fusion::boir::{BoirConfig, BoirFilter, BoirGoal};
+    let g = GridGeometry {
+        width: 40,
+        height: 40,
+        resolution: 0.1,
+        origin: [0.0, 0.0],
+    };
+    let grid = OccupancyGrid {
+        geometry: g,
+        occ: vec![0; g.len()],
+    };
+    let goals = [
+        BoirGoal::at_point("A", [3.5, 1.05]),
+        BoirGoal::at_point("B", [3.5, 3.05]),
+    ];
+    let mut f = BoirFilter::new(BoirConfig::default(), &grid, &goals).unwrap();
+    // On the axis y = 2.05 between them, heading +x: equal angles and equal path lengths.
+    let odom = guider_core::OdomSample {
+        t_ns: 0,
+        x: 0.55,
+        y: 2.05,
+        vx: 0.0,
+        vy: 0.0,
+        yaw: Some(0.0),
+    };
+    let p = f.update(&odom, 0.0).unwrap().to_vec();
+    assert_eq!(p[0], p[1], "{p:?}");
+    let b = ObjectBelief {
+        ids: vec!["A".into(), "B".into()],
+        p,
+    };
+    assert_eq!(b.pick(), Pick::Tie);
+    // Off the axis, towards A: A alone.
+    let odom = guider_core::OdomSample { y: 1.55, ..odom };
+    let b = ObjectBelief {
+        ids: b.ids,
+        p: f.update(&odom, 0.0).unwrap().to_vec(),
+    };
+    assert_eq!(b.pick(), Pick::One(0));
+}
+
+/// `[metrics] label_switch = "reaction"`: the intended target switches at the operator's recorded
+/// reaction instead of the cue, exactly over [cue, reaction) and nowhere else.
+#[test]
+fn reaction_labels_switch_at_the_recorded_reaction() {
+    let d = crate::tmp();
+    let world = guider_sim::defaults::warehouse().unwrap();
+    let task = guider_sim::defaults::task("T2").unwrap();
+    let cfg = guider_sim::SimConfig {
+        image_downscale: 4,
+        ..Default::default()
+    };
+    let style = guider_sim::Style::participant(3, 0).unwrap();
+    let t = guider_sim::simulate_with(&world, &task, &style, 3, 0, &cfg).unwrap();
+    let trial = d.path().join("P3_T2.mcap");
+    guider::record::write_trial(&t, &trial).unwrap();
+    let plan = guider::commands::load_plan(None).unwrap();
+    let rec = read_trial(&trial, &plan).unwrap();
+    let (cue_ns, reaction_ns) = rec
+        .events
+        .iter()
+        .find(|(_, v)| v["event"] == "reaction")
+        .map(|(t, v)| (v["detail"]["cue_ns"].as_i64().unwrap(), *t))
+        .expect("T2 has a redirection cue and its reaction");
+    assert!(reaction_ns > cue_ns);
+    let r = replay_plan(&rec, plan, &trial).unwrap();
+    let mut differ = 0;
+    for row in &r.timeline {
+        let (region, _) = row.truth_reaction.clone().unwrap();
+        if row.t_ns >= cue_ns && row.t_ns < reaction_ns {
+            assert_ne!(region, row.truth_region, "at {}", row.t_ns);
+            differ += 1;
+        } else {
+            assert_eq!(region, row.truth_region, "at {}", row.t_ns);
+        }
+    }
+    assert!(differ > 0);
+    // Both label switches are scored.
+    let scored = guider::replay::score(&r, &guider::metrics::MetricsConfig::default());
+    for labels in guider::metrics::LabelSwitch::ALL {
+        assert!(scored
+            .iter()
+            .any(|s| s.method == "guider" && s.labels == labels && s.scores.is_ok()));
+    }
 }

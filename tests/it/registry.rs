@@ -23,6 +23,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "nav.boir",
         "nav.motion_evidence",
         "nav.motion_layer",
+        "nav.region_readout",
         "nav.synergy_layer",
         "nav.synergy_map",
         "perc.cluster_dbscan",
@@ -105,7 +106,9 @@ fn the_onnx_section_reaches_both_onnx_cues() {
     guider::link_plugins();
     let reg = Registry::global().unwrap();
     let names: Vec<&str> = reg.sections().map(|s| s.name).collect();
-    assert_eq!(names, vec!["onnx"]);
+    // `metrics` is the evaluation's program section: it reaches no plugin.
+    assert_eq!(names, vec!["metrics", "onnx"]);
+    assert!(reg.section("metrics").unwrap().plugins.is_empty());
     let onnx = reg.section("onnx").unwrap();
     assert_eq!(onnx.plugins, &["saliency.u2net", "segment.fastsam"]);
     let keys: Vec<&str> = onnx.params.iter().map(|p| p.key).collect();
