@@ -181,7 +181,8 @@ type TruthChange = (i64, Option<String>, Option<String>);
 /// The intended-target changes of a recording (its `intent` labels, in time order) under a label
 /// switch: at the cue as recorded, or moved to the operator's reaction (the `reaction` event
 /// whose `cue_ns` is the change's time; a change without one stays). `None` for `reaction` when
-/// the recording has no `reaction` event (`detail.cue_ns` names the cue it answers).
+/// the recording has `cue` events but no `reaction` event (`detail.cue_ns` names the cue it
+/// answers); a recording without cues has the same labels under both.
 pub fn truth_changes(
     rec: &Recording,
     switch: crate::metrics::LabelSwitch,
@@ -206,7 +207,10 @@ pub fn truth_changes(
             .filter_map(|(t, v)| v["detail"]["cue_ns"].as_i64().map(|c| (c, *t)))
             .collect();
         if reactions.is_empty() {
-            return None;
+            // No cue, nothing to move: the labels are the same under both switches. A recording
+            // with cues but no reactions cannot say when the operator reacted.
+            let cues = rec.events.iter().any(|(_, v)| v["event"] == "cue");
+            return (!cues).then_some(changes);
         }
         for c in &mut changes {
             if let Some(&t) = reactions.get(&c.0) {
@@ -545,7 +549,7 @@ pub struct Scored {
 }
 
 /// Every method's scores on its phases, under each label switch the recording supports (`cue`
-/// always; `reaction` when it has `reaction` events): GUIDER on both phases, each compared method
+/// always; `reaction` unless it has cues without `reaction` events): GUIDER on both phases, each compared method
 /// on its own. Navigation runs from the start to `nav_contact` (the named region against the
 /// intended one), manipulation from the manipulation start to `grasp_command` (the predicted
 /// object against the intended one). Phases a recording cannot score (no labels, no window) are
