@@ -54,7 +54,7 @@ fn snapshot(scene: &Scene, cam: &Camera) -> Arc<Snapshot> {
         t_ns: 0,
         rgb: r.rgb,
         depth: r.depth,
-        intrinsics: cam.intrinsics.clone(),
+        intrinsics: cam.intrinsics,
         pose: cam.pose,
     })
 }

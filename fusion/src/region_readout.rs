@@ -212,7 +212,8 @@ pub fn tied_maximum(
     let Some(peak) = grid.peak() else {
         return Vec::new();
     };
-    if !(peak.value > 0.0) {
+    // A map whose maximum is 0 (or NaN) carries no evidence.
+    if peak.value.is_nan() || peak.value <= 0.0 {
         return Vec::new();
     }
     scratch.clear();

@@ -64,7 +64,7 @@ fn snapshot_with(t: &Tabletop, pose: Pose, flying: bool) -> Arc<Snapshot> {
         t_ns: 0,
         rgb: r.rgb,
         depth: r.depth,
-        intrinsics: t.camera.intrinsics.clone(),
+        intrinsics: t.camera.intrinsics,
         pose,
     })
 }
