@@ -205,6 +205,38 @@ enum Command {
     },
     /// List every registered plugin with its parameters.
     Plugins,
+    /// Train the learned manipulation baseline (`manip.learned_forecast`): a mixture density
+    /// network over the last second of TCP motion, on the manipulation phases of a folder of trials.
+    TrainForecaster {
+        /// Folder of training trials (*.mcap, e.g. `guider simulate --seed 100 --participants 20`).
+        #[arg(long)]
+        trials: PathBuf,
+        /// The model file to write (JSON: manifest and weights).
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of the initial weights and of the mini-batch order.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Passes over the training samples (the epoch with the lowest validation NLL is kept).
+        #[arg(long, default_value_t = 60)]
+        epochs: usize,
+        /// Units per hidden layer (two hidden layers).
+        #[arg(long, default_value_t = 64)]
+        hidden: usize,
+        /// Gaussian mixture components (at least 3).
+        #[arg(long, default_value_t = 3)]
+        components: usize,
+        /// Forecast horizons (s), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "1.0")]
+        horizons: Vec<f64>,
+        /// Leave out the trials of participants numbered below this (1-5 are the five built-in
+        /// styles, the same on every seed; 6 trains on seeded draws only).
+        #[arg(long, default_value_t = 1)]
+        first_participant: u32,
+        /// A folder of further trials (another seed) to score the model on; recorded in the manifest.
+        #[arg(long)]
+        test: Option<PathBuf>,
+    },
 }
 
 /// Parses the command line, runs the command, prints its text or a one-line error; exit code 2
@@ -358,6 +390,27 @@ fn run(cli: Cli) -> ExitCode {
             crate::replay::replay_command(trial, config.as_deref(), out)
         }
         Command::Plugins => commands::plugins(),
+        Command::TrainForecaster {
+            trials,
+            out,
+            seed,
+            epochs,
+            hidden,
+            components,
+            horizons,
+            first_participant,
+            test,
+        } => crate::train_forecaster::train_forecaster(&crate::train_forecaster::TrainArgs {
+            trials,
+            out,
+            seed: *seed,
+            epochs: *epochs,
+            hidden: *hidden,
+            components: *components,
+            horizons,
+            first_participant: *first_participant,
+            test: test.as_deref(),
+        }),
     };
     match result {
         Ok(text) => {

@@ -2,7 +2,7 @@
 //!
 //! The GUIDER command-line program's library half: input readers, output writers, plots, the
 //! built-in demo scene and the stage commands. The framework is `guider-core`; the plugins are
-//! `guider-cues` and `guider-fusion`.
+//! `guider-cues`, `guider-fusion` and `guider-forecaster`.
 
 pub mod ablate;
 pub mod cli;
@@ -23,9 +23,11 @@ pub mod replay;
 pub mod scan;
 pub mod simulate;
 pub mod stats;
+pub mod train_forecaster;
 
 /// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).
 pub fn link_plugins() {
     guider_cues::link();
     guider_fusion::link();
+    guider_forecaster::link();
 }

@@ -8,6 +8,7 @@ mod determinism;
 mod docs;
 mod evaluate;
 mod external_plugin;
+mod learned_forecast;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;

@@ -17,6 +17,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "manip.area_prior",
         "manip.eef_evolution",
         "manip.forecast",
+        "manip.learned_forecast",
         "manip.tcp_kinematics",
         "nav.base_layer",
         "nav.boir",
