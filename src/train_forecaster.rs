@@ -111,7 +111,9 @@ pub fn train_forecaster(args: &TrainArgs<'_>) -> Result<String, CliError> {
     };
     for t in &test {
         let seen = trials.iter().map(|s| &s.identity.provenance);
-        if let Some(why) = guider_forecaster::learned_forecast::overlap(&t.identity.provenance, seen) {
+        if let Some(why) =
+            guider_forecaster::learned_forecast::overlap(&t.identity.provenance, seen)
+        {
             return Err(CliError::Usage(format!(
                 "--test: trial {} overlaps the training trials: {why}",
                 t.identity.file
@@ -139,7 +141,9 @@ pub fn train_forecaster(args: &TrainArgs<'_>) -> Result<String, CliError> {
         spacing_ns: 100_000_000,
         horizons_ns,
         stride_ns: 100_000_000,
-        validation: "participants sorted; every fifth (at least the last) held out with all its trials".into(),
+        validation:
+            "participants sorted; every fifth (at least the last) held out with all its trials"
+                .into(),
     };
     let read_s = started.elapsed().as_secs_f64();
     let (file, summary) = train(&trials, &test, &hp, env!("CARGO_PKG_VERSION"))

@@ -200,22 +200,27 @@ pub fn object_probabilities(
 }
 
 impl guider_core::BeliefLayer for LearnedForecastLayer {
-    fn setup(&mut self, ctx: &guider_core::SetupContext<'_>) -> Result<(), guider_core::StageError> {
+    fn setup(
+        &mut self,
+        ctx: &guider_core::SetupContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
         let path = PathBuf::from(&self.config.model);
         let model = Forecaster::load(&path).map_err(|e| guider_core::StageError::msg(e.0))?;
         let man = model.manifest();
-        let horizon = model.horizon_index(self.config.horizon_ns()).ok_or_else(|| {
-            guider_core::StageError::msg(format!(
-                "key `horizon`: {} s is not a horizon of {} (it has {:?} s)",
-                self.config.horizon,
-                path.display(),
-                man.hyper_params
-                    .horizons_ns
-                    .iter()
-                    .map(|&h| h as f64 / 1e9)
-                    .collect::<Vec<_>>()
-            ))
-        })?;
+        let horizon = model
+            .horizon_index(self.config.horizon_ns())
+            .ok_or_else(|| {
+                guider_core::StageError::msg(format!(
+                    "key `horizon`: {} s is not a horizon of {} (it has {:?} s)",
+                    self.config.horizon,
+                    path.display(),
+                    man.hyper_params
+                        .horizons_ns
+                        .iter()
+                        .map(|&h| h as f64 / 1e9)
+                        .collect::<Vec<_>>()
+                ))
+            })?;
         let seen = man
             .training_trials
             .iter()
@@ -241,7 +246,10 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
         Ok(())
     }
 
-    fn advance(&mut self, ctx: &guider_core::TickContext<'_>) -> Result<(), guider_core::StageError> {
+    fn advance(
+        &mut self,
+        ctx: &guider_core::TickContext<'_>,
+    ) -> Result<(), guider_core::StageError> {
         let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
         if snap.is_some() && snap != self.snapshot_ns {
             if let Some(d) = ctx.inputs.detections("detections")?.first() {
@@ -269,7 +277,10 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
             self.uniform();
             return Ok(());
         };
-        let finite = self.objects.iter().all(|o| o.centroid.iter().all(|v| v.is_finite()));
+        let finite = self
+            .objects
+            .iter()
+            .all(|o| o.centroid.iter().all(|v| v.is_finite()));
         let mix = model
             .predict(&[(w.x.as_slice(), w.q0)])
             .map_err(|e| guider_core::StageError::msg(e.0))?;
@@ -358,7 +369,9 @@ mod tests {
     #[test]
     fn a_shared_seed_or_built_in_style_is_refused_a_drawn_one_on_another_seed_is_not() {
         let p = |kv: &[(&str, &str)]| -> BTreeMap<String, String> {
-            kv.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+            kv.iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
         };
         let seen = [
             p(&[("seed", "100"), ("participant", "6"), ("style", "drawn6")]),
@@ -368,8 +381,14 @@ mod tests {
         assert_eq!(why, "simulator seed 100 is a training seed");
         let why = overlap(&p(&[("seed", "3"), ("style", "hesitant")]), seen.iter()).unwrap();
         assert!(why.contains("`hesitant`"), "{why}");
-        assert_eq!(overlap(&p(&[("seed", "3"), ("style", "drawn6")]), seen.iter()), None);
-        assert_eq!(overlap(&p(&[("seed", "3"), ("style", "careful")]), seen.iter()), None);
+        assert_eq!(
+            overlap(&p(&[("seed", "3"), ("style", "drawn6")]), seen.iter()),
+            None
+        );
+        assert_eq!(
+            overlap(&p(&[("seed", "3"), ("style", "careful")]), seen.iter()),
+            None
+        );
         // A recording without provenance (a real one) cannot overlap a simulated trial.
         assert_eq!(overlap(&BTreeMap::new(), seen.iter()), None);
         // `drawn` needs digits to be a draw.

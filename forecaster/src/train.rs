@@ -216,7 +216,11 @@ fn init_layer(rng: &mut SplitMix64, inp: usize, out: usize) -> Layer {
 }
 
 /// Mean and standard deviation (population; at least `floor`) of each column.
-fn column_stats(rows: impl Iterator<Item = Vec<f64>> + Clone, n: usize, floor: f64) -> (Vec<f64>, Vec<f64>) {
+fn column_stats(
+    rows: impl Iterator<Item = Vec<f64>> + Clone,
+    n: usize,
+    floor: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let mut count = 0usize;
     let mut sum = vec![0.0; n];
     for r in rows.clone() {
@@ -341,7 +345,9 @@ pub fn train(
     let n_in = PER_SAMPLE * hp.window;
     let nh = hp.horizons_ns.len();
     let (x_mean, x_std) = column_stats(
-        train_s.iter().map(|s| s.x.iter().map(|&v| v as f64).collect()),
+        train_s
+            .iter()
+            .map(|s| s.x.iter().map(|&v| v as f64).collect()),
         n_in,
         1e-6,
     );
@@ -401,7 +407,8 @@ pub fn train(
     let mut last_train = f64::NAN;
     let mut order: Vec<usize> = (0..train_s.len()).collect();
     for epoch in 0..hp.epochs {
-        let mut erng = SplitMix64::new(hp.seed ^ (epoch as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut erng =
+            SplitMix64::new(hp.seed ^ (epoch as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03));
         for i in (1..order.len()).rev() {
             let j = erng.below(i as u64 + 1) as usize;
             order.swap(i, j);
@@ -413,7 +420,10 @@ pub fn train(
             let (x, ys) = batch_tensors(&refs, &norm, &dev)?;
             let params: Vec<Tensor> = vars.iter().map(|v| v.as_tensor().clone()).collect();
             let loss = batch_loss(&params, &x, &ys, &floors, hp.components).map_err(terr)?;
-            sum += loss.to_dtype(DType::F64).and_then(|l| l.to_scalar::<f64>()).map_err(terr)?;
+            sum += loss
+                .to_dtype(DType::F64)
+                .and_then(|l| l.to_scalar::<f64>())
+                .map_err(terr)?;
             batches += 1;
             opt.backward_step(&loss).map_err(terr)?;
         }
@@ -538,7 +548,8 @@ pub fn score(
         .ok_or_else(|| TrainError(format!("the model has no horizon {horizon_ns} ns")))?;
     let mut acc = [0.0f64; 5];
     for chunk in samples.chunks(4096) {
-        let inputs: Vec<(&[f32], [f64; 3])> = chunk.iter().map(|s| (s.x.as_slice(), s.q0)).collect();
+        let inputs: Vec<(&[f32], [f64; 3])> =
+            chunk.iter().map(|s| (s.x.as_slice(), s.q0)).collect();
         let mix = model.predict(&inputs).map_err(|e| TrainError(e.0))?;
         for (s, m) in chunk.iter().zip(&mix) {
             let truth = [0, 1, 2].map(|a| s.q0[a] + s.y[h][a]);
@@ -626,9 +637,15 @@ mod tests {
             }
         }
         let held = validation_split(&trials);
-        let names: Vec<&str> = held.iter().map(|&i| trials[i].identity.file.as_str()).collect();
+        let names: Vec<&str> = held
+            .iter()
+            .map(|&i| trials[i].identity.file.as_str())
+            .collect();
         // Sorted participants 1 … 10 (zero-padded, numeric order): ranks 4 and 9 are 5 and 10.
-        assert_eq!(names, ["P5_T1.mcap", "P5_T2.mcap", "P10_T1.mcap", "P10_T2.mcap"]);
+        assert_eq!(
+            names,
+            ["P5_T1.mcap", "P5_T2.mcap", "P10_T1.mcap", "P10_T2.mcap"]
+        );
         // Three participants: the last is held out.
         let few = vec![trial("a", "1"), trial("b", "2"), trial("c", "3")];
         assert_eq!(validation_split(&few), vec![2]);

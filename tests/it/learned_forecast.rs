@@ -78,7 +78,12 @@ fn train_forecaster_is_deterministic_records_its_trials_and_the_stage_refuses_th
     // Participants "6" and "7" sorted; fewer than five, so the last is held out.
     assert_eq!(m.training_trials[0].file, "P6_T1.mcap");
     assert_eq!(m.validation_trials[0].file, "P7_T1.mcap");
-    for (t, k) in m.training_trials.iter().chain(&m.validation_trials).zip([6, 7]) {
+    for (t, k) in m
+        .training_trials
+        .iter()
+        .chain(&m.validation_trials)
+        .zip([6, 7])
+    {
         assert_eq!(t.provenance["seed"], "7");
         assert_eq!(t.provenance["participant"], k.to_string());
         assert_eq!(t.provenance["task"], "T1");
@@ -93,7 +98,10 @@ fn train_forecaster_is_deterministic_records_its_trials_and_the_stage_refuses_th
     assert!((1..=3).contains(&m.best_epoch));
     let v = &m.validation;
     assert_eq!(v.samples, m.validation_trials[0].samples);
-    assert!(v.model_mean_error_m.is_finite() && v.model_mean_error_m > 0.0, "{v:?}");
+    assert!(
+        v.model_mean_error_m.is_finite() && v.model_mean_error_m > 0.0,
+        "{v:?}"
+    );
     assert!(v.constant_acceleration_error_m.is_finite() && v.constant_acceleration_error_m > 0.0);
     assert!(v.still_error_m > 0.0);
     // The network's shapes: 90 inputs, 8 hidden, 3 components × 7 outputs.
@@ -154,8 +162,15 @@ fn train_forecaster_is_deterministic_records_its_trials_and_the_stage_refuses_th
         .iter()
         .position(|(n, p)| n == "learned_forecast" && *p == guider_core::Phase::Manipulation)
         .unwrap_or_else(|| panic!("{:?}", r.methods));
-    let predicted = r.timeline.iter().filter(|row| row.compare[col].is_some()).count();
-    assert!(predicted > 10, "{predicted} ticks with a learned prediction");
+    let predicted = r
+        .timeline
+        .iter()
+        .filter(|row| row.compare[col].is_some())
+        .count();
+    assert!(
+        predicted > 10,
+        "{predicted} ticks with a learned prediction"
+    );
     assert!(r
         .timeline
         .iter()
