@@ -18,6 +18,7 @@ fn registry_holds_the_expected_plugins_in_name_order() {
         "manip.eef_evolution",
         "manip.forecast",
         "manip.goal_prediction",
+        "manip.learned_forecast",
         "manip.tcp_kinematics",
         "nav.base_layer",
         "nav.boir",
