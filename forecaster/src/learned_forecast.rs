@@ -396,6 +396,48 @@ mod tests {
         assert!(overlap(&p(&[("seed", "2"), ("style", "drawnout")]), named.iter()).is_some());
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(128))]
+
+        #[test]
+        fn probabilities_sum_to_one_or_there_is_none(
+            comps in proptest::collection::vec(
+                (0.01f64..1.0, -1.0f64..1.0, -1.0f64..1.0, 0.0f64..1.0, 0.002f64..0.5), 3..6),
+            objs in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, 0.0f64..1.0), 1..6),
+        ) {
+            let total: f64 = comps.iter().map(|c| c.0).sum();
+            let m = Mixture {
+                weights: comps.iter().map(|c| c.0 / total).collect(),
+                means: comps.iter().map(|c| [c.1, c.2, c.3]).collect(),
+                sigmas: comps.iter().map(|c| [c.4; 3]).collect(),
+            };
+            let objects: Vec<ObjectSpec> = objs.iter().map(|&(x, y, z)| obj("o", [x, y, z])).collect();
+            if let Some(p) = object_probabilities(&m, &objects, 0.08) {
+                let s: f64 = p.iter().sum();
+                proptest::prop_assert!((s - 1.0).abs() < 1e-12, "{p:?}");
+                proptest::prop_assert!(p.iter().all(|v| (0.0..=1.0).contains(v)));
+            }
+        }
+    }
+
+    #[test]
+    fn a_missing_or_foreign_model_file_is_one_line_naming_it() {
+        let e = Forecaster::load(std::path::Path::new("/nonexistent/forecaster.json")).unwrap_err();
+        assert!(
+            e.0.starts_with("/nonexistent/forecaster.json: cannot read the model"),
+            "{e}"
+        );
+        assert!(
+            e.0.contains("guider train-forecaster") && !e.0.contains('\n'),
+            "{e}"
+        );
+        let d = std::env::temp_dir().join(format!("guider-forecaster-{}.json", std::process::id()));
+        std::fs::write(&d, "{\"layers\": []}").unwrap();
+        let e = Forecaster::load(&d).unwrap_err();
+        std::fs::remove_file(&d).ok();
+        assert!(e.0.contains("not a forecaster model file"), "{e}");
+    }
+
     // ---- config ----
 
     #[test]
