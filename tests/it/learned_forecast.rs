@@ -176,4 +176,14 @@ fn train_forecaster_is_deterministic_records_its_trials_and_the_stage_refuses_th
         .iter()
         .filter_map(|row| row.compare[col].as_ref())
         .all(|name| r.objects.contains(name)));
+    // Too little history in the first second of the manipulation phase: a uniform vector once
+    // the stage fires, which is a tie and predicts nothing (issue 14, item 3).
+    let start = r.recording.manip_start_ns.unwrap();
+    let early: Vec<_> = r
+        .timeline
+        .iter()
+        .filter(|row| row.t_ns >= start && row.t_ns < start + 1_000_000_000)
+        .collect();
+    assert!(early.iter().all(|row| row.compare[col].is_none()));
+    assert!(early.iter().any(|row| row.compare_tied[col]));
 }
