@@ -16,7 +16,8 @@
 //! with θ_max = 180°, w_θ = 0.6, w_L = 0.4, Δ = 0.2 and a uniform prior b_i = 1/n. The
 //! likelihood is the one of BOIR's published code (`BOIR_model_class.py`,
 //! `np.exp(-a / wA) * np.exp(-p / wP)` with `a = Angle/maxA`, `p = Path/maxP`): the weights
-//! divide. The predicted goal is the argmax of b, ties to the lower index.
+//! divide. The filter's own `predicted` goal is the argmax of b, ties to the lower index; the
+//! evaluation reads the belief through `ObjectBelief::pick`, where a tie is no prediction.
 //!
 //! Choices where the issue or BOIR leaves room (each also in `docs/paper-notes.md`):
 //! * **Goals.** A goal is a map-frame point g_i (the target of θ_i) and an optional area (a
@@ -829,7 +830,8 @@ impl BoirFilter {
         &self.belief
     }
 
-    /// The predicted goal: argmax b, ties to the lower index.
+    /// argmax b, ties to the lower index (the evaluation scores the belief with
+    /// `ObjectBelief::pick` instead, where a tie is no prediction).
     pub fn predicted(&self) -> usize {
         argmax(&self.belief).unwrap_or(0)
     }

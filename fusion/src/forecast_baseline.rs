@@ -16,7 +16,8 @@
 //! μ     = p + v T + ½ a T²,   σ = σ_0 + σ_rate · T   (σ_0 = 2 cm, σ_rate = 5 cm/s)
 //! m_i   = Π_{x,y,z} ½ [erf((c_i + h − μ)/(σ√2)) − erf((c_i − h − μ)/(σ√2))]     h = 8 cm
 //! w_i   = 1 / (ε + ‖q_0 − c_i‖)
-//! P_i   = w_i m_i / Σ_j w_j m_j,   predicted = argmax_i P_i (ties to the lower index)
+//! P_i   = w_i m_i / Σ_j w_j m_j,   predicted = argmax_i P_i (ties to the lower index; the
+//!                                   evaluation's `ObjectBelief::pick` scores a tie as no prediction)
 //! ```
 //!
 //! Choices where the issue leaves room (each also in `docs/paper-notes.md`):
@@ -657,7 +658,8 @@ pub enum NoPrediction {
 pub struct ObjectForecast {
     /// P_i per object (sums to 1; uniform when there is no prediction; empty without objects).
     pub probabilities: Vec<f64>,
-    /// argmax P (ties to the lower index); `None` when there is no prediction.
+    /// argmax P (ties to the lower index); `None` when there is no prediction. The evaluation
+    /// reads the belief through `ObjectBelief::pick`, where a tie is no prediction.
     pub predicted: Option<usize>,
     /// The forecast, when one was made.
     pub forecast: Option<EndPointForecast>,
