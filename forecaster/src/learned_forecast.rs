@@ -169,16 +169,15 @@ struct LearnedForecastLayer {
     model: Option<Forecaster>,
     horizon: usize,
     history: Vec<TcpSample>,
-    objects: Vec<ObjectSpec>,
-    snapshot_ns: Option<i64>,
+    goals: guider_fusion::snapshot_objects::SnapshotObjects,
     belief: guider_core::ObjectBelief,
 }
 
 impl LearnedForecastLayer {
     fn uniform(&mut self) {
-        let n = self.objects.len();
+        let n = self.goals.objects().len();
         self.belief = guider_core::ObjectBelief {
-            ids: self.objects.iter().map(|o| o.id.clone()).collect(),
+            ids: self.goals.objects().iter().map(|o| o.id.clone()).collect(),
             p: vec![1.0 / n as f64; n],
         };
     }
@@ -240,8 +239,7 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
         self.model = Some(model);
         self.horizon = horizon;
         self.history.clear();
-        self.objects.clear();
-        self.snapshot_ns = None;
+        self.goals.clear();
         self.belief = Default::default();
         Ok(())
     }
@@ -250,13 +248,7 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
-        if snap.is_some() && snap != self.snapshot_ns {
-            if let Some(d) = ctx.inputs.detections("detections")?.first() {
-                self.objects = d.object_specs();
-                self.snapshot_ns = snap;
-            }
-        }
+        self.goals.refresh(ctx)?;
         let Some(tcp) = ctx.obs.tcp else {
             return Ok(());
         };
@@ -270,7 +262,7 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
         if self.history.len() > keep {
             self.history.drain(..self.history.len() - keep);
         }
-        if self.objects.is_empty() {
+        if self.goals.objects().is_empty() {
             return Ok(());
         }
         let Some(w) = window_at(&self.history, ctx.t_ns, window, spacing_ns) else {
@@ -278,7 +270,8 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
             return Ok(());
         };
         let finite = self
-            .objects
+            .goals
+            .objects()
             .iter()
             .all(|o| o.centroid.iter().all(|v| v.is_finite()));
         let mix = model
@@ -288,11 +281,13 @@ impl guider_core::BeliefLayer for LearnedForecastLayer {
             .first()
             .and_then(|m| m.get(self.horizon))
             .filter(|_| finite)
-            .and_then(|m| object_probabilities(m, &self.objects, self.config.box_half_width));
+            .and_then(|m| {
+                object_probabilities(m, self.goals.objects(), self.config.box_half_width)
+            });
         match probs {
             Some(p) => {
                 self.belief = guider_core::ObjectBelief {
-                    ids: self.objects.iter().map(|o| o.id.clone()).collect(),
+                    ids: self.goals.objects().iter().map(|o| o.id.clone()).collect(),
                     p,
                 }
             }
@@ -313,8 +308,7 @@ fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
         model: None,
         horizon: 0,
         history: Vec::new(),
-        objects: Vec::new(),
-        snapshot_ns: None,
+        goals: Default::default(),
         belief: Default::default(),
     })))
 }

@@ -799,8 +799,7 @@ impl ForecastBaseline {
 struct ForecastLayer {
     baseline: ForecastBaseline,
     history: Vec<TcpSample>,
-    objects: Vec<ObjectSpec>,
-    snapshot_ns: Option<i64>,
+    goals: crate::snapshot_objects::SnapshotObjects,
     belief: guider_core::ObjectBelief,
 }
 
@@ -810,8 +809,7 @@ impl guider_core::BeliefLayer for ForecastLayer {
         _ctx: &guider_core::SetupContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         self.history.clear();
-        self.objects.clear();
-        self.snapshot_ns = None;
+        self.goals.clear();
         self.belief = Default::default();
         Ok(())
     }
@@ -820,13 +818,8 @@ impl guider_core::BeliefLayer for ForecastLayer {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
-        if snap.is_some() && snap != self.snapshot_ns {
-            if let Some(d) = ctx.inputs.detections("detections")?.first() {
-                self.objects = d.object_specs();
-                self.snapshot_ns = snap;
-                self.history.clear();
-            }
+        if self.goals.refresh(ctx)? {
+            self.history.clear();
         }
         let Some(tcp) = ctx.obs.tcp else {
             return Ok(());
@@ -836,7 +829,8 @@ impl guider_core::BeliefLayer for ForecastLayer {
         if self.history.len() > keep {
             self.history.drain(..self.history.len() - keep);
         }
-        if self.objects.is_empty() {
+        let objects = self.goals.objects();
+        if objects.is_empty() {
             return Ok(());
         }
         let plane = ctx
@@ -846,9 +840,9 @@ impl guider_core::BeliefLayer for ForecastLayer {
             .find_map(|c| c.plane);
         let f = self
             .baseline
-            .predict(&self.history, ctx.t_ns, &self.objects, plane.as_ref());
+            .predict(&self.history, ctx.t_ns, objects, plane.as_ref());
         self.belief = guider_core::ObjectBelief {
-            ids: self.objects.iter().map(|o| o.id.clone()).collect(),
+            ids: objects.iter().map(|o| o.id.clone()).collect(),
             p: f.probabilities,
         };
         Ok(())
@@ -864,8 +858,7 @@ fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     Ok(guider_core::Stage::Layer(Box::new(ForecastLayer {
         baseline: ForecastBaseline::new(config)?,
         history: Vec::new(),
-        objects: Vec::new(),
-        snapshot_ns: None,
+        goals: Default::default(),
         belief: Default::default(),
     })))
 }

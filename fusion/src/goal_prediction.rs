@@ -473,8 +473,7 @@ impl GoalPredictor {
 struct GoalPredictionLayer {
     predictor: GoalPredictor,
     path: TcpPath,
-    objects: Vec<ObjectSpec>,
-    snapshot_ns: Option<i64>,
+    goals: crate::snapshot_objects::SnapshotObjects,
     belief: guider_core::ObjectBelief,
 }
 
@@ -484,8 +483,7 @@ impl guider_core::BeliefLayer for GoalPredictionLayer {
         _ctx: &guider_core::SetupContext<'_>,
     ) -> Result<(), guider_core::StageError> {
         self.path.clear();
-        self.objects.clear();
-        self.snapshot_ns = None;
+        self.goals.clear();
         self.belief = Default::default();
         Ok(())
     }
@@ -494,23 +492,18 @@ impl guider_core::BeliefLayer for GoalPredictionLayer {
         &mut self,
         ctx: &guider_core::TickContext<'_>,
     ) -> Result<(), guider_core::StageError> {
-        let snap = ctx.obs.snapshot.as_ref().map(|s| s.t_ns);
-        if snap.is_some() && snap != self.snapshot_ns {
-            if let Some(d) = ctx.inputs.detections("detections")?.first() {
-                let objects = d.object_specs();
-                crate::eef_evolution::check_objects(&objects)
-                    .map_err(guider_core::StageError::msg)?;
-                self.objects = objects;
-                self.snapshot_ns = snap;
-                self.path.clear();
-            }
+        if self.goals.refresh(ctx)? {
+            crate::eef_evolution::check_objects(self.goals.objects())
+                .map_err(guider_core::StageError::msg)?;
+            self.path.clear();
         }
         if let Some(tcp) = ctx.obs.tcp {
             self.path.push(tcp);
         }
-        let p = self.predictor.predict(&self.path, &self.objects);
+        let objects = self.goals.objects();
+        let p = self.predictor.predict(&self.path, objects);
         self.belief = guider_core::ObjectBelief {
-            ids: self.objects.iter().map(|o| o.id.clone()).collect(),
+            ids: objects.iter().map(|o| o.id.clone()).collect(),
             p: p.probabilities,
         };
         Ok(())
@@ -526,8 +519,7 @@ fn build(t: &toml::Table) -> Result<guider_core::Stage, ParamError> {
     Ok(guider_core::Stage::Layer(Box::new(GoalPredictionLayer {
         path: predictor.path(),
         predictor,
-        objects: Vec::new(),
-        snapshot_ns: None,
+        goals: Default::default(),
         belief: Default::default(),
     })))
 }

@@ -13,6 +13,7 @@ pub mod goal_prediction;
 pub mod lazy_grid;
 pub mod motion_layer;
 pub mod region_readout;
+pub mod snapshot_objects;
 pub mod synergy_layer;
 pub mod synergy_map;
 

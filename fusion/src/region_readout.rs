@@ -379,6 +379,44 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        /// On random maps (free, unknown and occupied cells anywhere), the base layer's tied
+        /// maximum is never an unknown or occupied cell, and every tied cell holds the peak value.
+        #[test]
+        fn the_tied_maximum_lies_on_known_free_cells(
+            occ in proptest::collection::vec(proptest::sample::select(vec![-1i8, 0, 0, 1]), 12 * 10),
+            updates in 0usize..4,
+        ) {
+            use guider_core::{GridGeometry, OccupancyGrid};
+            let g = GridGeometry { width: 12, height: 10, resolution: 0.05, origin: [0.0, 0.0] };
+            let map = MapContext::new(OccupancyGrid { geometry: g, occ }, 0.2);
+            // Unknown cells start above every free cell (0.9 > infl_max 0.6): only the
+            // eligibility rule keeps the peak off them.
+            let cfg = crate::base_layer::BaseLayerConfig {
+                r_infl: 0.15,
+                unknown_init: 0.9,
+                ..Default::default()
+            };
+            let mut base = crate::base_layer::BaseLayer::new(&cfg, &map);
+            for _ in 0..updates {
+                base.update();
+            }
+            let peak = GridBelief::peak(&base);
+            let tied = tied_maximum(&base, &map, &mut Vec::new());
+            for [x, y] in &tied {
+                let c = g.cell_at(*x, *y).unwrap();
+                proptest::prop_assert_eq!(map.classes[c], CellClass::Free);
+                proptest::prop_assert_eq!(Some(GridBelief::value(&base, c)), peak.map(|p| p.value));
+            }
+            if let Some(p) = peak {
+                proptest::prop_assert_eq!(map.classes[p.cell], CellClass::Free);
+                if p.value > 0.0 {
+                    proptest::prop_assert!(!tied.is_empty());
+                }
+            }
+        }
+    }
+
     #[test]
     fn config_rejects_bad_values() {
         let bad: Result<RegionReadoutConfig, _> =
