@@ -8,11 +8,13 @@
 //! }
 //! ```
 
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::commands;
+use crate::commands::{self, CliError};
 use clap::{Parser, Subcommand};
+use guider_bag::output_dir::{refuse_input_overlap, OutputDir};
 
 /// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
 #[derive(Parser)]
@@ -22,6 +24,11 @@ struct Cli {
     /// on stderr, and only when stderr is a terminal.
     #[arg(long, short, global = true)]
     quiet: bool,
+    /// Clear an output folder that holds files no guider run wrote. Without it such a folder is
+    /// refused; a folder a guider run wrote is always emptied of that run's files first, so that
+    /// two runs' outputs never mix (`guider-run.json` lists each run's files).
+    #[arg(long, global = true)]
+    force: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -131,13 +138,13 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Participants 1..=N (1-5 are the five styles; further ones are seeded draws from them).
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, allow_negative_numbers = true)]
         participants: u32,
         /// Tasks, comma-separated: built-in names (T1 ... T5) or task TOML files.
         #[arg(long, value_delimiter = ',', default_value = "T1,T2,T3,T4,T5")]
         tasks: Vec<String>,
         /// Study seed: the same seed gives byte-identical files.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
         /// A world TOML file instead of the built-in warehouse (configs/worlds/warehouse.toml).
         #[arg(long)]
@@ -191,7 +198,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Seed of the bootstrap intervals.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
     },
     /// The whole study on built-in defaults: simulate the 25 trials (once, cached) and evaluate them.
@@ -200,10 +207,10 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Study seed.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
         /// Simulated participants (each does T1–T5); the paper had 5.
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, allow_negative_numbers = true)]
         participants: u32,
     },
     /// Summarise any recording (one .mcap file or a rosbag2 folder): every topic with its type, count,
@@ -250,7 +257,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Seed of the initial weights and of the mini-batch order.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
         /// Passes over the training samples (the epoch with the lowest validation NLL is kept).
         #[arg(long, default_value_t = 60)]
@@ -278,7 +285,55 @@ enum Command {
 /// on any error a user can cause.
 pub fn main() -> ExitCode {
     crate::link_plugins();
-    ExitCode::from(run(Cli::parse()))
+    match Cli::try_parse() {
+        Ok(cli) => ExitCode::from(run(cli)),
+        Err(e) => ExitCode::from(clap_error(&e)),
+    }
+}
+
+/// Prints a command-line error as one line (clap's first line, which names the argument and
+/// the value, and where to read more) and returns its exit code; `--help` and `--version` print
+/// as clap prints them.
+fn clap_error(e: &clap::Error) -> u8 {
+    use clap::error::ErrorKind;
+    let code = u8::try_from(e.exit_code()).unwrap_or(2);
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return code;
+    }
+    // clap's message: a first paragraph (the error, and for missing arguments their names on
+    // the next lines), tips, then `Usage: guider CMD ...`.
+    let text = e.render().to_string();
+    let first: Vec<&str> = text
+        .lines()
+        .skip_while(|l| l.trim().is_empty())
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let first = first.join(" ");
+    let command = text
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("Usage: "))
+        .and_then(|u| {
+            let mut w = u.split_whitespace();
+            let (g, c) = (w.next()?, w.next()?);
+            Some(if c.starts_with(['[', '<', '-']) {
+                g.to_string()
+            } else {
+                format!("{g} {c}")
+            })
+        })
+        .unwrap_or_else(|| "guider".to_string());
+    eprintln!(
+        "error: {} (see `{command} --help`)",
+        first.trim_start_matches("error: ")
+    );
+    code
 }
 
 /// The command line `args` (the program name first, as `std::env::args` gives it) run in this
@@ -293,17 +348,249 @@ where
     crate::link_plugins();
     match Cli::try_parse_from(args) {
         Ok(cli) => run(cli),
-        Err(e) => {
-            let _ = e.print();
-            u8::try_from(e.exit_code()).unwrap_or(2)
+        Err(e) => clap_error(&e),
+    }
+}
+
+/// Where a command writes: a folder (prepared by [`OutputDir::prepare`] and marked complete
+/// when the command succeeds) or one file; the command's name, what made its outputs, and the
+/// inputs the output must not be or hold.
+struct Output<'a> {
+    path: &'a Path,
+    folder: bool,
+    command: &'static str,
+    key: BTreeMap<String, String>,
+    inputs: Vec<&'a Path>,
+}
+
+fn output_of(command: &Command) -> Option<Output<'_>> {
+    fn key(pairs: &[(&str, String)]) -> BTreeMap<String, String> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect()
+    }
+    let shown = |p: &Path| p.display().to_string();
+    let config = |c: &Option<PathBuf>| c.as_deref().map_or("built-in".to_string(), shown);
+    let folder = |path, command, key, inputs| {
+        Some(Output {
+            path,
+            folder: true,
+            command,
+            key,
+            inputs,
+        })
+    };
+    let mut inputs: Vec<&Path> = Vec::new();
+    match command {
+        Command::Demo { out } => folder(out, "demo", BTreeMap::new(), vec![]),
+        Command::Nav {
+            map,
+            odom,
+            config: c,
+            out,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.extend([map.as_path(), odom]);
+            let k = key(&[
+                ("map", shown(map)),
+                ("odom", shown(odom)),
+                ("config", config(c)),
+            ]);
+            folder(out, "nav", k, inputs)
         }
+        Command::Eef {
+            objects,
+            tcp,
+            config: c,
+            out,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.extend([objects.as_path(), tcp]);
+            let k = key(&[
+                ("objects", shown(objects)),
+                ("tcp", shown(tcp)),
+                ("config", config(c)),
+            ]);
+            folder(out, "eef", k, inputs)
+        }
+        Command::Scan {
+            views,
+            config: c,
+            out,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.push(views);
+            Some(Output {
+                path: out,
+                folder: false,
+                command: "scan",
+                key: BTreeMap::new(),
+                inputs,
+            })
+        }
+        Command::Perceive {
+            rgb,
+            depth,
+            camera,
+            pose,
+            config: c,
+            out,
+            no_stages,
+            ..
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.extend(pose.as_deref());
+            inputs.extend([rgb.as_path(), depth, camera]);
+            let k = key(&[
+                ("rgb", shown(rgb)),
+                ("depth", shown(depth)),
+                ("camera", shown(camera)),
+                ("pose", pose.as_deref().map_or(String::new(), shown)),
+                ("config", config(c)),
+                ("no_stages", no_stages.to_string()),
+            ]);
+            folder(out, "perceive", k, inputs)
+        }
+        Command::PerceptionBench {
+            scenes,
+            seed,
+            from,
+            config: c,
+            out,
+            stage_images,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.extend(from.as_deref());
+            let k = key(&[
+                ("scenes", scenes.map_or(String::new(), |n| n.to_string())),
+                ("seed", seed.to_string()),
+                ("from", from.as_deref().map_or(String::new(), shown)),
+                ("config", config(c)),
+                ("stage_images", stage_images.to_string()),
+            ]);
+            folder(out, "perception-bench", k, inputs)
+        }
+        Command::Simulate {
+            out,
+            participants,
+            tasks,
+            seed,
+            world,
+        } => {
+            inputs.extend(world.as_deref());
+            folder(
+                out,
+                "simulate",
+                crate::simulate::simulate_key(*participants, tasks, *seed, world.as_deref()),
+                inputs,
+            )
+        }
+        Command::Replay {
+            trial,
+            config: c,
+            out,
+            mcap,
+            mcap_max_cells,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.push(trial);
+            let k = key(&[
+                ("trial", shown(trial)),
+                ("config", config(c)),
+                (
+                    "mcap",
+                    mcap.then(|| mcap_max_cells.to_string()).unwrap_or_default(),
+                ),
+            ]);
+            folder(out, "replay", k, inputs)
+        }
+        Command::Evaluate {
+            trials,
+            config: c,
+            out,
+        } => {
+            inputs.extend(c.as_deref());
+            inputs.push(trials);
+            let k = key(&[("trials", shown(trials)), ("config", config(c))]);
+            folder(out, "evaluate", k, inputs)
+        }
+        Command::Ablate {
+            base,
+            variants,
+            trials,
+            out,
+            seed,
+        } => {
+            inputs.extend([base.as_path(), trials]);
+            inputs.extend(variants.iter().map(PathBuf::as_path));
+            let names: Vec<String> = variants.iter().map(|v| shown(v)).collect();
+            let k = key(&[
+                ("base", shown(base)),
+                ("variants", names.join(",")),
+                ("trials", shown(trials)),
+                ("seed", seed.to_string()),
+            ]);
+            folder(out, "ablate", k, inputs)
+        }
+        Command::TrainForecaster {
+            trials, out, test, ..
+        } => {
+            inputs.extend(test.as_deref());
+            inputs.push(trials);
+            Some(Output {
+                path: out,
+                folder: false,
+                command: "train-forecaster",
+                key: BTreeMap::new(),
+                inputs,
+            })
+        }
+        // `study` prepares its two folders itself (the trials are a cache); the rest write
+        // nothing, or (`config --write`) never overwrite.
+        Command::Study { .. }
+        | Command::Inspect { .. }
+        | Command::Check { .. }
+        | Command::Plugins
+        | Command::Config { .. } => None,
     }
 }
 
 fn run(cli: Cli) -> u8 {
+    let result = match output_of(&cli.command) {
+        None => run_command(&cli),
+        Some(o) if !o.folder => refuse_input_overlap(o.path, &o.inputs)
+            .map_err(CliError::from)
+            .and_then(|()| run_command(&cli)),
+        Some(o) => OutputDir::prepare(o.path, o.command, o.key, &o.inputs, cli.force)
+            .map_err(CliError::from)
+            .and_then(|dir| match run_command(&cli) {
+                Ok(text) => {
+                    dir.finish()?;
+                    Ok(text)
+                }
+                Err(e) => {
+                    dir.abandon();
+                    Err(e)
+                }
+            }),
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {}", e.to_string().replace('\n', " "));
+            2
+        }
+    }
+}
+
+fn run_command(cli: &Cli) -> Result<String, CliError> {
     // Progress bars go to stderr, only when it is a terminal and not `--quiet`.
     let progress = !cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let result = match &cli.command {
+    match &cli.command {
         Command::Demo { out } => commands::demo(out),
         Command::Nav {
             map,
@@ -448,11 +735,6 @@ fn run(cli: Cli) -> u8 {
                 },
             )
         }),
-        Command::Study {
-            out,
-            seed,
-            participants,
-        } => crate::simulate::study(out, *seed, *participants, progress),
         Command::Replay {
             trial,
             config,
@@ -490,15 +772,10 @@ fn run(cli: Cli) -> u8 {
             first_participant: *first_participant,
             test: test.as_deref(),
         }),
-    };
-    match result {
-        Ok(text) => {
-            print!("{text}");
-            0
-        }
-        Err(e) => {
-            eprintln!("error: {}", e.to_string().replace('\n', " "));
-            2
-        }
+        Command::Study {
+            out,
+            seed,
+            participants,
+        } => crate::simulate::study(out, *seed, *participants, progress, cli.force),
     }
 }

@@ -48,6 +48,8 @@ pub enum CliError {
     Usage(String),
     /// An evaluation step failed (its message is already the one line to print).
     Eval(EvalError),
+    /// An output folder that cannot be used (it holds an input, a stranger's files, ...).
+    OutDir(guider_bag::output_dir::OutputDirError),
 }
 
 impl fmt::Display for CliError {
@@ -59,6 +61,7 @@ impl fmt::Display for CliError {
             CliError::Output(p, m) => write!(f, "{}: cannot write output: {m}", p.display()),
             CliError::Usage(m) => write!(f, "{m}"),
             CliError::Eval(e) => write!(f, "{e}"),
+            CliError::OutDir(e) => write!(f, "{e}"),
         }
     }
 }
@@ -78,6 +81,11 @@ impl From<InputError> for CliError {
 impl From<EvalError> for CliError {
     fn from(e: EvalError) -> Self {
         CliError::Eval(e)
+    }
+}
+impl From<guider_bag::output_dir::OutputDirError> for CliError {
+    fn from(e: guider_bag::output_dir::OutputDirError) -> Self {
+        CliError::OutDir(e)
     }
 }
 impl From<RunError> for CliError {
@@ -136,6 +144,9 @@ pub fn load_plan(config: Option<&Path>) -> Result<Plan, CliError> {
 /// `guider check CONFIG [--print-plan]`: the text to print on success.
 pub fn check(config: &Path, print_plan: bool) -> Result<String, CliError> {
     let plan = load_plan(Some(config))?;
+    // What `replay`, `evaluate` and `inspect` read from the plan beyond the stages.
+    guider_bag::recording::InputSettings::from_plan(&plan)?;
+    guider_eval::metrics::MetricsConfig::from_plan(&plan)?;
     if print_plan {
         Ok(plan.describe())
     } else {

@@ -94,7 +94,7 @@ pub fn write_map(dir: &Path, stem: &str, grid: &OccupancyGrid) -> std::io::Resul
         }
     }
     let png = dir.join(format!("{stem}.png"));
-    img.save(&png).map_err(std::io::Error::other)?;
+    guider_bag::atomic::save_png(&png, &img)?;
     let yaml = dir.join(format!("{stem}.yaml"));
     guider_bag::atomic::write(
         &yaml,

@@ -45,15 +45,20 @@ fn load_task(name: &str) -> Result<guider_sim::Task, CliError> {
     )))
 }
 
+/// The most participants one `simulate` (or `study`) runs: 10⁶ (5·10⁶ trials, weeks of work
+/// and terabytes of recordings); a larger number is a typo.
+pub const MAX_PARTICIPANTS: u32 = 1_000_000;
+
 /// Runs the trials and writes one MCAP file per (participant, task); returns the text to print.
 ///
 /// Trials run in parallel (rayon), each from its own seed (study seed, participant, task) and
 /// into its own file, so the files are byte-identical for any thread count.
 pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
-    if a.participants == 0 {
-        return Err(CliError::Usage(
-            "--participants: 0; expected at least 1".into(),
-        ));
+    if a.participants == 0 || a.participants > MAX_PARTICIPANTS {
+        return Err(CliError::Usage(format!(
+            "--participants: {}; expected 1 to {MAX_PARTICIPANTS}",
+            a.participants
+        )));
     }
     let world = match a.world {
         None => guider_sim::defaults::warehouse().map_err(sim_err)?,
@@ -208,36 +213,98 @@ pub fn inspect(path: &Path, config: Option<&Path>) -> Result<String, CliError> {
     Ok(text)
 }
 
-/// `guider study --out DIR`: simulate the 25 trials into `DIR/trials` (once: kept when they are
-/// already there from the same seed) and evaluate them into `DIR/evaluation`; returns the table.
-pub fn study(out: &Path, seed: u64, participants: u32, progress: bool) -> Result<String, CliError> {
+/// What made a `guider simulate` folder (its `guider-run.json` key): the participants, the
+/// tasks, the seed, the world (the file's FNV-1a hash, or `built-in`) and the simulator's output
+/// format (`trials`: issue 14's Cartesian arm and `reaction` events are format 2), so that
+/// trials from an older simulator or other settings are never taken for these.
+pub fn simulate_key(
+    participants: u32,
+    tasks: &[String],
+    seed: u64,
+    world: Option<&Path>,
+) -> std::collections::BTreeMap<String, String> {
+    let world = match world {
+        None => "built-in".to_string(),
+        Some(p) => match std::fs::read(p) {
+            Ok(b) => format!(
+                "{} fnv1a64:{:016x}",
+                p.display(),
+                guider_core::hash::fnv1a64(&b)
+            ),
+            Err(_) => p.display().to_string(),
+        },
+    };
+    [
+        ("participants", participants.to_string()),
+        ("tasks", tasks.join(",")),
+        ("seed", seed.to_string()),
+        ("world", world),
+        ("trials", "2".to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// `guider study --out DIR`: simulate the 25 trials into `DIR/trials` (once: kept when that
+/// folder is a finished `guider simulate` run of this guider version with the same key, see
+/// [`simulate_key`]) and evaluate them into `DIR/evaluation`; returns the table. `force` clears
+/// either folder when it holds files no guider run wrote.
+pub fn study(
+    out: &Path,
+    seed: u64,
+    participants: u32,
+    progress: bool,
+    force: bool,
+) -> Result<String, CliError> {
+    use guider_bag::output_dir::{read_manifest, OutputDir};
     let trials = out.join("trials");
-    let stamp = trials.join("study.json");
-    // `trials` names what the simulator writes (issue 14: Cartesian arm, `reaction` events), so
-    // that trials from an older simulator are not reused.
-    let want = serde_json::json!({"participants": participants, "tasks": ["T1", "T2", "T3", "T4", "T5"], "seed": seed, "guider": env!("CARGO_PKG_VERSION"), "trials": 2});
-    let cached = std::fs::read_to_string(&stamp)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .is_some_and(|v| v == want)
-        && (1..=participants)
-            .all(|k| (1..=5).all(|t| trials.join(format!("P{k}_T{t}.mcap")).is_file()));
+    let tasks: Vec<String> = (1..=5).map(|t| format!("T{t}")).collect();
+    let want = simulate_key(participants, &tasks, seed, None);
+    let cached = read_manifest(&trials).ok().flatten().is_some_and(|m| {
+        m.complete
+            && m.command == "simulate"
+            && m.guider == env!("CARGO_PKG_VERSION")
+            && m.key == want
+    });
     if !cached {
-        simulate(&SimulateArgs {
+        let dir = OutputDir::prepare(&trials, "simulate", want, &[], force)?;
+        let done = simulate(&SimulateArgs {
             out: &trials,
             participants,
-            tasks: (1..=5).map(|t| format!("T{t}")).collect(),
+            tasks,
             seed,
             world: None,
             progress,
-        })?;
-        guider_bag::atomic::write(&stamp, want.to_string()).map_err(out_err(&stamp))?;
+        });
+        match done {
+            Ok(_) => drop(dir.finish()?),
+            Err(e) => {
+                dir.abandon();
+                return Err(e);
+            }
+        }
     }
-    Ok(guider_eval::evaluate::evaluate(
-        &crate::commands::config_source()?,
-        &trials,
-        None,
-        &out.join("evaluation"),
-        progress,
-    )?)
+    let evaluation = out.join("evaluation");
+    let key = [("trials".to_string(), trials.display().to_string())].into();
+    let dir = OutputDir::prepare(&evaluation, "evaluate", key, &[&trials], force)?;
+    let table = crate::commands::config_source().and_then(|s| {
+        Ok(guider_eval::evaluate::evaluate(
+            &s,
+            &trials,
+            None,
+            &evaluation,
+            progress,
+        )?)
+    });
+    match table {
+        Ok(t) => {
+            dir.finish()?;
+            Ok(t)
+        }
+        Err(e) => {
+            dir.abandon();
+            Err(e)
+        }
+    }
 }

@@ -32,6 +32,25 @@ pub fn write(path: impl AsRef<Path>, contents: impl AsRef<[u8]>) -> io::Result<(
     f.commit()
 }
 
+/// Encodes `img` as PNG and writes it whole or not at all (the replacement of
+/// `ImageBuffer::save` for outputs: the image crate writes straight to the file).
+///
+/// # Errors
+/// An encoding error (as [`io::ErrorKind::Other`]) or any error of [`write`].
+pub fn save_png<P>(
+    path: impl AsRef<Path>,
+    img: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+) -> io::Result<()>
+where
+    P: image::Pixel + image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let mut bytes = io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(io::Error::other)?;
+    write(path, bytes.into_inner())
+}
+
 /// A buffered output file that becomes `path` only on [`commit`](Self::commit); dropped
 /// without it, it removes its partial file.
 #[derive(Debug)]

@@ -40,6 +40,7 @@ pub mod input_topics;
 mod mcap_file;
 mod messages;
 pub mod msgs;
+pub mod output_dir;
 pub mod reader;
 pub mod recording;
 mod rosbag2_metadata;

@@ -604,7 +604,15 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
             yaw: Some(base.rotation.euler_angles().2),
         });
     }
-    // Time order (stable for equal stamps).
+    // Time order (stable for equal stamps). Header stamps that run backwards in log order are a
+    // clock or driver fault the user should hear of; sorting by stamp is still the right reading.
+    let backwards = odom.windows(2).filter(|w| w[1].t_ns < w[0].t_ns).count();
+    if backwards > 0 {
+        warnings.push(format!(
+            "topic {}: {backwards} header stamp(s) earlier than the message before (in log order); the samples are taken in stamp order",
+            tp.odom
+        ));
+    }
     odom.sort_by_key(|o| o.t_ns);
 
     // Labels, cues, events.
@@ -727,7 +735,7 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
         Some(t0) => read_snapshot(&bag, path, s, &tf, t0, &mut warnings)?,
     };
 
-    Ok(Recording {
+    let rec = Recording {
         source: path.to_path_buf(),
         start_ns,
         end_ns,
@@ -740,7 +748,102 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
         cues,
         events,
         warnings,
-    })
+    };
+    check_recording(&rec, tp).map_err(|m| rerr(path, m))?;
+    Ok(rec)
+}
+
+/// What no real run gives and guider refuses in a recording (issue 17, item 3; the table in
+/// docs/reliability.md): a stream gap over [`MAX_GAP_S`], a position beyond [`MAX_MAGNITUDE`],
+/// two odometry samples at one stamp with different poses, the trial events out of order, and
+/// ground truth naming a region or object the scene does not have.
+fn check_recording(rec: &Recording, tp: &Topics) -> Result<(), String> {
+    use crate::formats::text::{MAX_GAP_S, MAX_MAGNITUDE};
+    let secs = |t: i64| (t - rec.start_ns) as f64 * 1e-9;
+    let gap = |topic: &str, t: &[i64]| -> Result<(), String> {
+        match t.windows(2).find(|w| (w[1] - w[0]) as f64 * 1e-9 > MAX_GAP_S) {
+            Some(w) => Err(format!(
+                "topic {topic}: a gap of {} s after t = {} s; expected gaps under {MAX_GAP_S} s within one stream (split the recording at the gap)",
+                (w[1] - w[0]) as f64 * 1e-9,
+                secs(w[0])
+            )),
+            None => Ok(()),
+        }
+    };
+    let odom_t: Vec<i64> = rec.odom.iter().map(|o| o.t_ns).collect();
+    let tcp_t: Vec<i64> = rec.tcp.iter().map(|o| o.t_ns).collect();
+    gap(&tp.odom, &odom_t)?;
+    gap(&tp.tcp, &tcp_t)?;
+    let big = |v: &[f64]| v.iter().any(|x| x.abs() > MAX_MAGNITUDE);
+    if let Some(o) = rec.odom.iter().find(|o| big(&[o.x, o.y, o.vx, o.vy])) {
+        return Err(format!(
+            "topic {}: odometry at t = {} s is ({}, {}) m, ({}, {}) m/s; expected magnitudes of at most {MAX_MAGNITUDE:e} (a unit or frame error?)",
+            tp.odom, secs(o.t_ns), o.x, o.y, o.vx, o.vy
+        ));
+    }
+    if let Some(o) = rec.tcp.iter().find(|o| big(&o.p)) {
+        return Err(format!(
+            "topic {}: TCP at t = {} s is {:?} m; expected magnitudes of at most {MAX_MAGNITUDE:e}",
+            tp.tcp,
+            secs(o.t_ns),
+            o.p
+        ));
+    }
+    if let Some(w) = rec
+        .odom
+        .windows(2)
+        .find(|w| w[0].t_ns == w[1].t_ns && (w[0].x, w[0].y) != (w[1].x, w[1].y))
+    {
+        return Err(format!(
+            "topic {}: two odometry messages stamped t = {} s at different positions ({}, {}) and ({}, {}); expected one pose per stamp",
+            tp.odom, secs(w[0].t_ns), w[0].x, w[0].y, w[1].x, w[1].y
+        ));
+    }
+    // The trial's events in the order a run makes them.
+    const ORDER: [&str; 4] = ["nav_contact", "scan_start", "scan_end", "grasp_command"];
+    let at: Vec<(&str, i64)> = ORDER
+        .iter()
+        .filter_map(|&e| rec.event(e).map(|t| (e, t)))
+        .collect();
+    if let Some(w) = at.windows(2).find(|w| w[1].1 < w[0].1) {
+        return Err(format!(
+            "topic {}: event {} at t = {} s comes before {} at t = {} s; expected {}",
+            tp.events,
+            w[1].0,
+            secs(w[1].1),
+            w[0].0,
+            secs(w[0].1),
+            ORDER.join(" ≤ ")
+        ));
+    }
+    // Ground truth names only what the scene has.
+    if let Some(scene) = rec.scene() {
+        let names = |key: &str| -> Vec<&str> {
+            scene[key]
+                .as_array()
+                .map(|a| a.iter().filter_map(|x| x["name"].as_str()).collect())
+                .unwrap_or_default()
+        };
+        let (regions, objects) = (names("regions"), names("objects"));
+        for (t, v) in &rec.labels {
+            if v.get("kind").and_then(|k| k.as_str()) != Some("intent") {
+                continue;
+            }
+            for (key, known) in [("region", &regions), ("object", &objects)] {
+                if let Some(n) = v[key].as_str() {
+                    if !known.contains(&n) {
+                        return Err(format!(
+                            "topic {}: the intent label at t = {} s names {key} {n:?}, which the scene message does not list (its {key}s: {})",
+                            tp.labels,
+                            secs(*t),
+                            known.join(", ")
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn read_snapshot(

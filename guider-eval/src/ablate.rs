@@ -207,38 +207,53 @@ pub fn ablate(source: &ConfigSource, args: &AblateArgs<'_>) -> Result<String, Ev
     };
 
     // 3. Every arm over every trial.
-    let rows: Vec<Vec<TrialRow>> = jobs
+    let rows: Vec<crate::evaluate::Scoring> = jobs
         .par_iter()
-        .map(|&(k, t)| -> Result<Vec<TrialRow>, EvalError> {
-            let mut plan = fresh(&arms[k])?;
-            if let (Some(det), Some(d)) = (plan.detections, recorded_of(k, t)) {
-                plan.replace_with_recorded(det, d.clone())
-                    .map_err(EvalError::Run)?;
-            }
-            let r = replay_plan(recording_of(k, t), plan, &files[t])?;
-            let scene = r
-                .recording
-                .scene()
-                .cloned()
-                .unwrap_or(serde_json::Value::Null);
-            // GUIDER only, under the configured label switch.
-            let scored: Vec<_> = score(&r, &cfg)
-                .into_iter()
-                .filter(|s| s.method == "guider" && s.labels == cfg.label_switch)
-                .collect();
-            bar.inc(1);
-            let mut rows = trial_rows(&files[t], &scene, &scored, &cfg);
-            for row in &mut rows {
-                row.method = arms[k].name.clone();
-            }
-            Ok(rows)
-        })
+        .map(
+            |&(k, t)| -> Result<(Vec<TrialRow>, Vec<String>), EvalError> {
+                let mut plan = fresh(&arms[k])?;
+                if let (Some(det), Some(d)) = (plan.detections, recorded_of(k, t)) {
+                    plan.replace_with_recorded(det, d.clone())
+                        .map_err(EvalError::Run)?;
+                }
+                let r = replay_plan(recording_of(k, t), plan, &files[t])?;
+                let scene = r
+                    .recording
+                    .scene()
+                    .cloned()
+                    .unwrap_or(serde_json::Value::Null);
+                // GUIDER only, under the configured label switch.
+                let scored: Vec<_> = score(&r, &cfg)
+                    .into_iter()
+                    .filter(|s| s.method == "guider" && s.labels == cfg.label_switch)
+                    .collect();
+                bar.inc(1);
+                let mut rows = trial_rows(&files[t], &scene, &scored, &cfg);
+                for row in &mut rows {
+                    row.method = arms[k].name.clone();
+                }
+                let skipped = crate::evaluate::unscored(&files[t], &scored)
+                    .into_iter()
+                    .map(|u| format!("{}: {u}", arms[k].name))
+                    .collect();
+                Ok((rows, skipped))
+            },
+        )
         .collect::<Result<_, _>>()?;
     bar.finish_and_clear();
 
     let mut per_arm: Vec<Vec<TrialRow>> = vec![Vec::new(); arms.len()];
-    for (&(k, _), r) in jobs.iter().zip(rows) {
+    let base_rows: Vec<&[TrialRow]> = jobs
+        .iter()
+        .zip(&rows)
+        .filter(|((k, _), _)| *k == 0)
+        .map(|(_, (r, _))| r.as_slice())
+        .collect();
+    crate::evaluate::distinct_trials(&files, &base_rows)?;
+    let mut skipped = Vec::new();
+    for (&(k, _), (r, u)) in jobs.iter().zip(rows) {
         per_arm[k].extend(r);
+        skipped.extend(u);
     }
     for rows in &mut per_arm {
         rows.sort_by(crate::evaluate::trial_order);
@@ -327,6 +342,7 @@ pub fn ablate(source: &ConfigSource, args: &AblateArgs<'_>) -> Result<String, Ev
         perceptions.len(),
         arms.len()
     );
+    md += &crate::evaluate::report_unscored(&skipped);
     let f = args.out.join("ablation.md");
     guider_bag::atomic::write(&f, &md).map_err(out_err(&f))?;
     #[cfg(feature = "plot")]

@@ -25,6 +25,9 @@ pub enum EvalError {
     /// Something else asked for cannot be done (a bad trial, a missing readout, a bad argument).
     #[error("{0}")]
     Usage(String),
+    /// A folder guider wrote whose run did not finish, or an unusable output folder.
+    #[error("{0}")]
+    OutDir(#[from] guider_bag::output_dir::OutputDirError),
 }
 
 impl From<RunError> for EvalError {

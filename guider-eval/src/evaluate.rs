@@ -67,8 +67,10 @@ pub fn trial_order(a: &TrialRow, b: &TrialRow) -> std::cmp::Ordering {
         .then(a.labels.cmp(b.labels))
 }
 
-/// The trials of a folder: every `*.mcap` file, by name.
+/// The trials of a folder: every `*.mcap` file, by name. A folder a guider run was writing
+/// (`guider simulate`: its `guider-run.json`) is read only when that run finished.
 pub fn trial_files(dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
+    guider_bag::output_dir::require_complete(dir)?;
     let rd = std::fs::read_dir(dir).map_err(|e| {
         EvalError::Usage(format!(
             "{}: cannot read the trials folder: {e}",
@@ -128,6 +130,69 @@ pub fn trial_rows(
         .collect()
 }
 
+/// One trial's rows and what of it could not be scored ([`unscored`]).
+pub type Scoring = (Vec<TrialRow>, Vec<String>);
+
+/// Refuses two files that are one trial (the same participant and task, from their labels or
+/// names): the paired tests would count it twice. `rows[i]` are the rows of `files[i]`.
+pub fn distinct_trials(files: &[PathBuf], rows: &[&[TrialRow]]) -> Result<(), EvalError> {
+    let mut seen: std::collections::BTreeMap<(&str, &str), &Path> = Default::default();
+    for (f, r) in files.iter().zip(rows) {
+        let Some(first) = r.first() else { continue };
+        if let Some(other) = seen.insert((&first.participant, &first.task), f) {
+            return Err(EvalError::Usage(format!(
+                "{}: the same trial as {} (participant {}, task {}); each trial may appear once, or the paired tests count it twice",
+                f.display(),
+                other.display(),
+                first.participant,
+                first.task
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// What of one trial could not be scored, one line each (`P1_T2: guider navigation (cue
+/// labels): why`): these (method, phase) pairs give no row, so they are left out of every
+/// statistic; the commands report them on stderr and in their tables (issue 17: never a
+/// silent gap).
+pub fn unscored(path: &Path, scored: &[Scored]) -> Vec<String> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    scored
+        .iter()
+        .filter_map(|s| {
+            s.scores.as_ref().err().map(|e| {
+                format!(
+                    "{stem}: {} {} ({} labels): {e}",
+                    s.method,
+                    s.phase.name(),
+                    s.labels.name()
+                )
+            })
+        })
+        .collect()
+}
+
+/// The warnings for `unscored` on stderr and the paragraph `table.md` and `ablation.md` end
+/// with (empty when every phase was scored).
+pub fn report_unscored(unscored: &[String]) -> String {
+    if unscored.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "\n**Not scored** ({} method-phase pairs, left out of every statistic above):\n\n",
+        unscored.len()
+    );
+    for u in unscored {
+        eprintln!("warning: not scored, left out of the statistics: {u}");
+        md += &format!("- {u}\n");
+    }
+    md
+}
+
 /// The header of `trials.csv` (after an optional leading column).
 pub const TRIALS_HEADER: &str = "participant,task,phase,method,labels,rtcp_s,stability_pct,correct_at_end,rtcp_first_hold_s,rtcp_until_end_s,stability_first_correct_pct,stability_first_final_target_pct,tied_pct";
 
@@ -167,7 +232,7 @@ pub fn evaluate(
     let cfg = MetricsConfig::from_plan(&plan)?;
     std::fs::create_dir_all(out.join("trials")).map_err(out_err(out))?;
     let bar = crate::progress::progress_bar(files.len(), "evaluate", "trials", progress);
-    let results: Vec<Result<Vec<TrialRow>, EvalError>> = files
+    let results: Vec<Result<Scoring, EvalError>> = files
         .par_iter()
         .map(|f| {
             let r = replay(source, f, config)?;
@@ -183,13 +248,19 @@ pub fn evaluate(
                 .cloned()
                 .unwrap_or(serde_json::Value::Null);
             bar.inc(1);
-            Ok(trial_rows(f, &scene, &scored, &cfg))
+            Ok((trial_rows(f, &scene, &scored, &cfg), unscored(f, &scored)))
         })
         .collect();
     bar.finish_and_clear();
+    let results: Vec<(Vec<TrialRow>, Vec<String>)> =
+        results.into_iter().collect::<Result<_, _>>()?;
+    let per_file: Vec<&[TrialRow]> = results.iter().map(|(r, _)| r.as_slice()).collect();
+    distinct_trials(&files, &per_file)?;
     let mut rows = Vec::new();
-    for r in results {
-        rows.extend(r?);
+    let mut skipped = Vec::new();
+    for (r, u) in results {
+        rows.extend(r);
+        skipped.extend(u);
     }
     rows.sort_by(trial_order);
     let mut csv = format!("{TRIALS_HEADER}\n");
@@ -205,7 +276,7 @@ pub fn evaluate(
     }
     let f = out.join("summary.csv");
     guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
-    let table = table_md(&summary, &rows, &cfg);
+    let table = table_md(&summary, &rows, &cfg) + &report_unscored(&skipped);
     let f = out.join("table.md");
     guider_bag::atomic::write(&f, &table).map_err(out_err(&f))?;
     Ok(table)

@@ -417,6 +417,7 @@ pub fn run(source: &ConfigSource, args: &BenchArgs) -> Result<BenchReport, EvalE
             (root, ids)
         }
         Source::From(dir) => {
+            guider_bag::output_dir::require_complete(dir)?;
             let root = dir.join("scenes");
             (root.clone(), list_scenes(&root)?)
         }

@@ -108,17 +108,20 @@ fn ensure_font(path: &Path) -> Result<(), PlotError> {
 
 /// Encodes an RGB8 buffer as PNG.
 fn write_png(path: &Path, buf: &[u8], (w, h): (u32, u32)) -> Result<(), PlotError> {
-    image::save_buffer_with_format(
-        path,
-        buf,
-        w,
-        h,
-        image::ExtendedColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|source| PlotError::Write {
+    let img = image::RgbImage::from_raw(w, h, buf.to_vec()).ok_or_else(|| PlotError::Write {
         path: path.to_path_buf(),
-        source,
+        source: image::ImageError::Parameter(image::error::ParameterError::from_kind(
+            image::error::ParameterErrorKind::DimensionMismatch,
+        )),
+    })?;
+    save_rgb(path, &img)
+}
+
+/// Writes an RGB image as PNG through [`guider_bag::atomic::save_png`].
+fn save_rgb(path: &Path, img: &image::RgbImage) -> Result<(), PlotError> {
+    guider_bag::atomic::save_png(path, img).map_err(|e| PlotError::Write {
+        path: path.to_path_buf(),
+        source: image::ImageError::IoError(e),
     })
 }
 
@@ -1074,10 +1077,7 @@ pub fn image_map_png(
     for (px, &v) in img.pixels_mut().zip(&map.data) {
         *px = image::Rgb(heat_colour(v));
     }
-    img.save(path).map_err(|source| PlotError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
+    save_rgb(path, &img)
 }
 
 /// Writes the RGB frame with each prompt (projected cluster centroid) marked by a yellow cross
@@ -1111,10 +1111,7 @@ pub fn prompts_png(
             }
         }
     }
-    img.save(path).map_err(|source| PlotError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
+    save_rgb(path, &img)
 }
 
 /// A distinct colour per cluster label (grey for noise, −1).

@@ -943,6 +943,15 @@ pub fn replay_command_with(
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }
+    // A phase that cannot be scored is the user's to see, not a silent `"error"` in the JSON.
+    if let Some(u) = crate::evaluate::unscored(trial, &score(&r, &cfg)).first() {
+        return Err(EvalError::Usage(format!(
+            "{}: cannot score {}; the timeline and metrics.json are in {}",
+            trial.display(),
+            u.split_once(": ").map_or(u.as_str(), |(_, why)| why),
+            out.display()
+        )));
+    }
     Ok(format!(
         "{} ticks, {} objects ({} missed); outputs in {}\n",
         r.timeline.len(),

@@ -131,6 +131,7 @@ mount -t tmpfs -o size="$SIZE" guider-full "$DISK" || exit 99
 "$G" replay "$TRIAL" --out "$DISK/out" 2> "$LOG"
 echo "rc=$?"
 for f in "$DISK"/out/*; do [ -e "$f" ] && echo "file $(basename "$f") $(md5sum < "$f" | cut -c1-32)"; done
+if [ ! -e "$DISK/out" ] || grep -q '"complete": false' "$DISK/out/guider-run.json"; then echo "not-complete"; fi
 exit 0
 "#;
     let o = Command::new("unshare")
@@ -150,11 +151,17 @@ exit 0
     );
     let err = std::fs::read_to_string(&log).unwrap();
     assert!(out.contains("rc=2"), "{out}\n{err}");
+    // The folder is gone (nothing was written) or says its run did not finish.
+    assert!(out.contains("not-complete"), "{out}");
     let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(errors.len(), 1, "{err}");
     for line in out.lines().filter_map(|l| l.strip_prefix("file ")) {
         let (name, sum) = line.split_once(' ').unwrap();
         assert!(!name.ends_with(".partial"), "a partial file is left: {out}");
+        if name == "guider-run.json" {
+            // The failed run's manifest, which must say so (checked below).
+            continue;
+        }
         let want = Command::new("sh")
             .arg("-c")
             .arg(format!(

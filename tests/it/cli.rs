@@ -192,10 +192,11 @@ fn bundled_examples_are_what_the_demo_writes() {
         let fresh = std::fs::read(d.path().join("inputs").join(f)).unwrap();
         assert!(ours == fresh, "examples/data/{f} is stale: regenerate with `guider demo --out DIR` and copy DIR/inputs");
     }
-    // And the stage command runs on them as documented in the README.
+    // And the stage command runs on them as documented in the README (into a folder of its
+    // own: the library call above wrote no run manifest, so `nav/` is no guider run's).
     let map = crate::root().join("examples/data/warehouse.yaml");
     let odom = crate::root().join("examples/data/odom.csv");
-    let out = d.path().join("nav");
+    let out = d.path().join("nav-run");
     let (code, stdout, err) = guider(&[
         "nav",
         "--map",
@@ -231,7 +232,7 @@ fn absurd_timestamps_are_refused_not_run() {
     ]);
     assert_eq!(code, 2);
     one_line_error(&err, &["huge.csv:2", "out of range"]);
-    // 1e7 s at 4 ms is 2.5e9 ticks: refused up front rather than run for hours.
+    // A gap of 10⁷ s inside one stream: refused at its line (it would be 2.5·10⁹ idle ticks).
     let f = write(dir, "long.csv", "t,x,y,vx,vy\n0,0,0,0,0\n1e7,1,0,0,0\n");
     let (code, _, err) = guider(&[
         "nav",
@@ -243,7 +244,23 @@ fn absurd_timestamps_are_refused_not_run() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 2);
-    one_line_error(&err, &["long.csv", "ticks", "time column"]);
+    one_line_error(&err, &["long.csv:3", "time gap of 10000000 s", "3600 s"]);
+    // No gap over an hour, but 1200 hours in all: 1.08·10⁹ ticks of 4 ms, over the 10⁹ cap.
+    let rows: String = (0..1201)
+        .map(|k| format!("{},0,0,0,0\n", k * 3600))
+        .collect();
+    let f = write(dir, "longer.csv", &format!("t,x,y,vx,vy\n{rows}"));
+    let (code, _, err) = guider(&[
+        "nav",
+        "--map",
+        map.to_str().unwrap(),
+        "--odom",
+        &f,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    one_line_error(&err, &["longer.csv", "1080000001 ticks", "time column"]);
 }
 
 #[test]

@@ -138,8 +138,10 @@ fn replay_mcap_writes_the_intent_topics_time_aligned_with_the_timeline() {
             })
             .collect()
     };
-    let (a, mut b) = (listing(&plain), listing(&full));
+    let (mut a, mut b) = (listing(&plain), listing(&full));
     assert!(b.remove("intent.mcap").is_some(), "no intent.mcap");
+    // The run manifests differ by design: each names its own command line and files.
+    assert!(a.remove("guider-run.json").is_some() && b.remove("guider-run.json").is_some());
     assert!(!a.contains_key("intent.mcap"));
     assert_eq!(
         a.keys().collect::<Vec<_>>(),

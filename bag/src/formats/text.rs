@@ -42,12 +42,32 @@ impl std::error::Error for InputError {}
 /// Largest |t| accepted in a time column (s): about 31 years, well inside 64-bit nanoseconds.
 pub const MAX_SECONDS: f64 = 1e9;
 
+/// The longest gap accepted between two consecutive rows of one stream (s). A robot's
+/// odometry or TCP stream never pauses for an hour within one run; such a gap is two recordings
+/// in one file (or a wrong time column), and running through it would cost 9·10⁵ ticks per hour
+/// with no input. Split the file at the gap.
+pub const MAX_GAP_S: f64 = 3600.0;
+
+/// Largest |value| accepted in a position or velocity column (m, m/s): 1000 km. A larger value
+/// is a unit or parsing error, and squared distances of 1e300 overflow to infinity.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
 /// Seconds (as written in a file) to integer nanoseconds.
 pub fn seconds_to_ns(t: f64) -> i64 {
     (t * 1e9).round() as i64
 }
 
+/// The largest map accepted, in cells: 10⁸ (10 km × 10 km at 1 m, 500 m × 500 m at 5 cm),
+/// several hundred MB of layers. A larger image is refused before it is decoded.
+pub const MAX_MAP_CELLS: u64 = 100_000_000;
+
+/// The map resolutions accepted (m per cell): from 0.1 mm to 100 m.
+pub const MAP_RESOLUTION_RANGE: (f64, f64) = (1e-4, 100.0);
+
+/// map_server's keys, and only those: a misspelt optional key (`negat: 1`) would otherwise be
+/// ignored and its default used.
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct MapYaml {
     image: String,
     resolution: f64,
@@ -78,21 +98,27 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
             .position(|l| l.trim_start().starts_with(&format!("{key}:")))
             .map(|i| i as u64 + 1)
     };
-    if !(m.resolution.is_finite() && m.resolution > 0.0) {
+    let (rmin, rmax) = MAP_RESOLUTION_RANGE;
+    if !(m.resolution.is_finite() && m.resolution >= rmin && m.resolution <= rmax) {
         return Err(InputError::new(
             yaml,
             key_line("resolution"),
             format!(
-                "resolution must be a positive number of metres per cell, got {}",
+                "resolution must be a number of metres per cell in [{rmin}, {rmax}], got {}",
                 m.resolution
             ),
         ));
     }
-    if m.origin.len() != 3 || !m.origin.iter().all(|v| v.is_finite()) {
+    if m.origin.len() != 3
+        || !m
+            .origin
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
+    {
         return Err(InputError::new(
             yaml,
             key_line("origin"),
-            "origin must be [x, y, yaw] with finite values",
+            format!("origin must be [x, y, yaw] with finite values of at most {MAX_MAGNITUDE:e} m"),
         ));
     }
     if m.origin[2].abs() > 1e-9 {
@@ -131,6 +157,28 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
             yaml,
             key_line("image"),
             format!("map image {} does not exist", img_path.display()),
+        ));
+    }
+    let bad_image = |e: &dyn std::fmt::Display| {
+        InputError::new(
+            &img_path,
+            None,
+            format!("expected a PGM or PNG map image: {e}"),
+        )
+    };
+    let (dw, dh) = image::ImageReader::open(&img_path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| bad_image(&e))?
+        .into_dimensions()
+        .map_err(|e| bad_image(&e))?;
+    if dw as u64 * dh as u64 > MAX_MAP_CELLS {
+        return Err(InputError::new(
+            &img_path,
+            None,
+            format!(
+                "map image {dw} × {dh} is {} cells; at most {MAX_MAP_CELLS} are accepted (crop the map or use a coarser resolution)",
+                dw as u64 * dh as u64
+            ),
         ));
     }
     let img = image::open(&img_path)
@@ -197,6 +245,21 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
     }
     let mut idx = Vec::new();
     for c in columns {
+        let at: Vec<usize> = (0..header.len()).filter(|&i| &header[i] == *c).collect();
+        if at.len() > 1 {
+            return Err(InputError::new(
+                path,
+                Some(1),
+                format!(
+                    "column `{c}` appears {} times in the header (columns {}); expected it once",
+                    at.len(),
+                    at.iter()
+                        .map(|i| (i + 1).to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
         match header.iter().position(|h| h == *c) {
             Some(i) => idx.push(i),
             None => {
@@ -233,6 +296,13 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
                     format!("column `{c}`: expected a finite number, found `{s}`"),
                 ));
             }
+            if !vals.is_empty() && v.abs() > MAX_MAGNITUDE {
+                return Err(InputError::new(
+                    path,
+                    Some(line),
+                    format!("column `{c}`: {s} is out of range; expected |{c}| ≤ {MAX_MAGNITUDE:e} (m, m/s)"),
+                ));
+            }
             vals.push(v);
         }
         if vals[0].abs() >= MAX_SECONDS {
@@ -254,6 +324,29 @@ fn read_numeric_csv(path: &Path, columns: &[&str]) -> Result<Vec<(u64, Vec<f64>)
                     vals[0]
                 ),
             ));
+        }
+        if !rows.is_empty() && vals[0] - last_t > MAX_GAP_S {
+            return Err(InputError::new(
+                path,
+                Some(line),
+                format!(
+                    "time gap of {} s after t = {last_t} s; expected gaps under {MAX_GAP_S} s within one stream (split the file at the gap)",
+                    vals[0] - last_t
+                ),
+            ));
+        }
+        if let Some((prev_line, prev)) = rows.last() {
+            let prev: &Vec<f64> = prev;
+            if prev[0] == vals[0] && prev[1..] != vals[1..] {
+                return Err(InputError::new(
+                    path,
+                    Some(line),
+                    format!(
+                        "two rows at t = {} s (lines {prev_line} and {line}) with different values; expected one sample per time",
+                        vals[0]
+                    ),
+                ));
+            }
         }
         last_t = vals[0];
         rows.push((line, vals));
@@ -347,6 +440,14 @@ pub fn parse_objects(text: &str, path: &Path) -> Result<Vec<ObjectSpec>, InputEr
             centroid: o.centroid,
             p0: o.p0,
         });
+    }
+    // The manipulation layer normalises the priors; all zero leaves nothing to normalise.
+    if out.iter().all(|o| o.p0 == 0.0) {
+        return Err(InputError::new(
+            path,
+            None,
+            "every object's p0 is 0; expected at least one positive prior (they are normalised to sum to 1)",
+        ));
     }
     Ok(out)
 }

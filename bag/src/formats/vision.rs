@@ -17,7 +17,7 @@ use std::io;
 use std::path::Path;
 
 use guider_core::vision::{pose_from_ros, DepthImage, Intrinsics, Pose, RgbImage};
-use image::{ColorType, DynamicImage, ImageBuffer, ImageFormat, Luma, Rgb};
+use image::{ColorType, DynamicImage, ImageBuffer, Luma, Rgb};
 use serde::Deserialize;
 
 use super::text::InputError;
@@ -179,6 +179,21 @@ pub fn load_camera_info(path: &Path) -> Result<Intrinsics, InputError> {
             ),
         ));
     }
+    // A real camera's principal point lies inside its image (near the centre); one outside is
+    // a matrix from another resolution or a swapped entry, and would reproject every pixel off
+    // to one side.
+    for (name, idx, v, size, key) in [
+        ("c_x", 2, cx, width, "image_width"),
+        ("c_y", 5, cy, height, "image_height"),
+    ] {
+        if !(0.0..=f64::from(size)).contains(&v) {
+            return Err(err(
+                path,
+                line,
+                format!("camera_matrix: the principal point {name} = data[{idx}] = {v} px lies outside the image (0 to {key} = {size} px)"),
+            ));
+        }
+    }
     Ok(Intrinsics {
         width,
         height,
@@ -267,8 +282,7 @@ pub fn save_depth_png(path: &Path, depth: &DepthImage) -> io::Result<()> {
                 ),
             )
         })?;
-    buf.save_with_format(path, ImageFormat::Png)
-        .map_err(io::Error::other)
+    crate::atomic::save_png(path, &buf)
 }
 
 /// Loads an 8-bit RGB PNG (an RGBA image is accepted and its alpha dropped).
@@ -319,8 +333,7 @@ pub fn save_rgb_png(path: &Path, img: &RgbImage) -> io::Result<()> {
                 ),
             )
         })?;
-    buf.save_with_format(path, ImageFormat::Png)
-        .map_err(io::Error::other)
+    crate::atomic::save_png(path, &buf)
 }
 
 // ---------------------------------------------------------------------------------------------

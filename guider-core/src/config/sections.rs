@@ -124,10 +124,15 @@ pub(super) fn typed<T: serde::de::DeserializeOwned>(
     params::parse(&t).map_err(|e| cx.param(key, e))
 }
 
+/// The finest base tick accepted (s): 10 kHz, 40 × the paper's 250 Hz. Finer ticks change no
+/// equation's answer (each layer's rate is an event period) but cost a timeline row each: a 3 s
+/// recording at 10 ns ticks was 3·10⁸ rows and 5.7 GB (issue 17).
+pub const MIN_DT_S: f64 = 1e-4;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SchedulerCfg {
-    /// Δt (s).
+    /// Δt (s), in [`MIN_DT_S`, 1].
     #[serde(default = "default_dt")]
     dt: f64,
 }
@@ -138,7 +143,7 @@ fn default_dt() -> f64 {
 /// The base tick `[scheduler] dt`: (Δt in s as written, Δt in ns).
 pub(super) fn scheduler(cx: &Ctx<'_>, top: &mut toml::Table) -> Result<(f64, i64), ConfigError> {
     let sched: SchedulerCfg = typed(cx, top, "scheduler")?;
-    Range::new(0.0, false, 1.0, true)
+    Range::new(MIN_DT_S, true, 1.0, true)
         .check("dt", sched.dt)
         .map_err(|e| cx.param("scheduler", e))?;
     let dt_ns = (sched.dt * 1e9).round() as i64;
