@@ -2,6 +2,7 @@
 
 mod ablate;
 mod atomic_outputs;
+mod bad_inputs;
 mod cli;
 mod config_fuzz;
 mod configs;
@@ -13,6 +14,7 @@ mod golden;
 mod installed;
 mod intent_mcap;
 mod learned_forecast;
+mod mcap_flips;
 mod nav_e2e;
 mod nav_eager;
 mod nav_props;
