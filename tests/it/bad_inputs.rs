@@ -662,3 +662,49 @@ fn bad_inputs() {
         failures.join("\n")
     );
 }
+
+/// The verdicts themselves: what counts as a clean error, a hang, a panic or a multi-line message.
+#[test]
+fn bad_inputs_judge() {
+    let r = |code: Option<i32>, err: &str, killed| (code, String::new(), err.to_string(), killed);
+    let m = |s: &[&str]| s.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let ok = "error: f.csv:3: column `x`: expected a finite number\n";
+    assert_eq!(
+        judge(&r(Some(2), ok, false), 2, &m(&["f.csv:3", "`x`"]), false),
+        None
+    );
+    let warned = format!("warning: something\n{ok}");
+    assert_eq!(
+        judge(&r(Some(2), &warned, false), 2, &m(&["f.csv:3"]), false),
+        None
+    );
+    for (result, why) in [
+        (r(Some(2), ok, true), "no answer"),
+        (r(None, "", false), "signal"),
+        (
+            r(Some(101), "thread 'main' panicked at src/x.rs:1:1", false),
+            "panicked",
+        ),
+        (r(Some(0), "", false), "exit 0, expected 2"),
+        (
+            r(Some(2), "error: a\nerror: b\n", false),
+            "2 `error:` lines",
+        ),
+        (
+            r(Some(2), "error: a\n  more\n", false),
+            "lines after the error",
+        ),
+        (r(Some(2), "note: x\nerror: a\n", false), "no warning"),
+        (r(Some(2), ok, false), "lacks `f.csv:4`"),
+    ] {
+        let v = judge(&result, 2, &m(&["f.csv:4"]), false).unwrap_or_default();
+        assert!(v.contains(why), "{result:?}: `{v}` lacks `{why}`");
+    }
+    let clap =
+        "error: invalid value 'x' for '--seed <SEED>'\n\nFor more information, try '--help'.\n";
+    assert_eq!(
+        judge(&r(Some(2), clap, false), 2, &m(&["--seed"]), true),
+        None
+    );
+    assert!(judge(&r(Some(2), clap, false), 2, &m(&["--seed"]), false).is_some());
+}
