@@ -14,7 +14,7 @@ use std::process::ExitCode;
 
 use crate::commands::{self, CliError};
 use clap::{Parser, Subcommand};
-use guider_bag::output_dir::{refuse_input_overlap, OutputDir};
+use guider_bag::output_dir::{refuse_file_overwriting_input, OutputDir};
 
 /// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
 #[derive(Parser)]
@@ -559,7 +559,7 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
 fn run(cli: Cli) -> u8 {
     let result = match output_of(&cli.command) {
         None => run_command(&cli),
-        Some(o) if !o.folder => refuse_input_overlap(o.path, &o.inputs)
+        Some(o) if !o.folder => refuse_file_overwriting_input(o.path, &o.inputs)
             .map_err(CliError::from)
             .and_then(|()| run_command(&cli)),
         Some(o) => OutputDir::prepare(o.path, o.command, o.key, &o.inputs, cli.force)

@@ -271,6 +271,28 @@ pub fn nav(
     let grid = io::load_map(map)?;
     let map_ctx = MapContext::new(grid, plan.map.object_max_extent);
     let odom_samples = io::load_odom(odom)?;
+    // Odometry in another frame than the map's (or the wrong map): no sample on the map.
+    let g = map_ctx.grid.geometry;
+    let (x0, y0) = (g.origin[0], g.origin[1]);
+    let (x1, y1) = (
+        x0 + g.width as f64 * g.resolution,
+        y0 + g.height as f64 * g.resolution,
+    );
+    if !odom_samples
+        .iter()
+        .any(|o| (x0..=x1).contains(&o.x) && (y0..=y1).contains(&o.y))
+    {
+        let o = &odom_samples[0];
+        return Err(input_err(
+            odom,
+            format!(
+                "no sample lies on the map {} (x in [{x0}, {x1}] m, y in [{y0}, {y1}] m; the first is at ({}, {})); expected odometry in the map's frame",
+                map.display(),
+                o.x,
+                o.y
+            ),
+        ));
+    }
     let path_xy: Vec<[f64; 2]> = odom_samples.iter().map(|o| [o.x, o.y]).collect();
     let streams = Streams::new(odom_samples, Vec::new()).map_err(|m| input_err(odom, m))?;
     streams

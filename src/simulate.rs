@@ -157,6 +157,7 @@ pub fn inspect(path: &Path, config: Option<&Path>) -> Result<String, CliError> {
         Ok(rec) => rec,
         Err(e) => {
             text += &format!("replay would stop: {e}\n");
+            eprintln!("warning: replay would stop: {e}");
             return Ok(text);
         }
     };

@@ -62,6 +62,14 @@ pub enum OutputDirError {
         /// The input.
         input: PathBuf,
     },
+    /// An output file that would overwrite a file of an input folder.
+    #[error("{}: the output would overwrite a file of the input folder {}; choose another output", out.display(), input.display())]
+    OverwritesInput {
+        /// The output path.
+        out: PathBuf,
+        /// The input folder.
+        input: PathBuf,
+    },
     /// The path exists and is not a folder.
     #[error("{}: expected an output folder, found a file", .0.display())]
     NotAFolder(PathBuf),
@@ -103,6 +111,9 @@ fn io_err(path: &Path) -> impl FnOnce(io::Error) -> OutputDirError + '_ {
 /// # Errors
 /// [`OutputDirError::BadManifest`] when it is there but not a manifest.
 pub fn read_manifest(dir: &Path) -> Result<Option<RunManifest>, OutputDirError> {
+    if !dir.is_dir() {
+        return Ok(None); // not a folder: its reader says so
+    }
     let path = dir.join(MANIFEST);
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
@@ -174,6 +185,29 @@ pub fn refuse_input_overlap(out: &Path, inputs: &[&Path]) -> Result<(), OutputDi
         let a = absolute(i);
         if a == o || a.starts_with(&o) {
             return Err(OutputDirError::HoldsInput {
+                out: out.to_path_buf(),
+                input: i.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// For a command writing one file: [`refuse_input_overlap`], and refuses an existing `out`
+/// inside an input folder (`guider scan --views V --out V/view_0_depth.png`): the reader may
+/// have read it.
+///
+/// # Errors
+/// [`OutputDirError::HoldsInput`] or [`OutputDirError::OverwritesInput`].
+pub fn refuse_file_overwriting_input(out: &Path, inputs: &[&Path]) -> Result<(), OutputDirError> {
+    refuse_input_overlap(out, inputs)?;
+    if !out.exists() {
+        return Ok(());
+    }
+    let o = absolute(out);
+    for i in inputs.iter().filter(|i| i.is_dir()) {
+        if o.starts_with(absolute(i)) {
+            return Err(OutputDirError::OverwritesInput {
                 out: out.to_path_buf(),
                 input: i.to_path_buf(),
             });

@@ -662,6 +662,18 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
         },
     };
 
+    if let (ManipStart::At(sec), Some(t)) = (&s.manip_start, manip_start_ns) {
+        if t > end_ns {
+            return Err(rerr(
+                path,
+                format!(
+                    "key `input.manip_start` = {sec} s is after the recording's end ({} s after its start); expected a time within it",
+                    (end_ns - start_ns) as f64 * 1e-9
+                ),
+            ));
+        }
+    }
+
     // TCP, in the map frame.
     let mut tcp = Vec::new();
     if s.tcp_frame.is_empty() {

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::error::out_err;
 use crate::metrics::{LabelSwitch, MetricsConfig, PhaseScores, RtcpReading, StabilityStart};
-use crate::replay::{replay, score, write_outputs, Scored};
+use crate::replay::{score, write_outputs, Scored};
 use crate::{ConfigSource, EvalError};
 
 /// One row of `trials.csv`: one method's scores on one phase of one trial, under one label
@@ -235,7 +235,20 @@ pub fn evaluate(
     let results: Vec<Result<Scoring, EvalError>> = files
         .par_iter()
         .map(|f| {
-            let r = replay(source, f, config)?;
+            let plan = source.load(config)?;
+            let rec = crate::replay::read_trial(f, &plan)?;
+            // `evaluate` scores against the ground truth; without it every phase is unscorable
+            // and the first stage that needs the scene (BOIR's goals) would be blamed.
+            if rec.scene().is_none() {
+                let topic = guider_bag::recording::InputSettings::from_plan(&plan)?
+                    .topics
+                    .labels;
+                return Err(EvalError::Usage(format!(
+                    "{}: no ground-truth labels (no scene message on {topic}); `evaluate` scores against them; replay an unlabelled recording with `guider replay`",
+                    f.display()
+                )));
+            }
+            let r = crate::replay::replay_plan(&rec, plan, f)?;
             let stem = f
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

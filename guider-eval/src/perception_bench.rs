@@ -386,12 +386,18 @@ pub struct BenchReport {
     pub hash: u64,
 }
 
+/// The most scenes one benchmark renders: 10⁵ (about a day of work here and 100 GB of scenes);
+/// more is a typo.
+pub const MAX_SCENES: u32 = 100_000;
+
 /// Runs the benchmark and writes every output (see the module doc).
 pub fn run(source: &ConfigSource, args: &BenchArgs) -> Result<BenchReport, EvalError> {
-    if let Source::Generate { scenes: 0, .. } = args.source {
-        return Err(EvalError::Usage(
-            "--scenes 0: expected at least one scene".into(),
-        ));
+    if let Source::Generate { scenes, .. } = args.source {
+        if scenes == 0 || scenes > MAX_SCENES {
+            return Err(EvalError::Usage(format!(
+                "--scenes {scenes}: expected 1 to {MAX_SCENES} scenes"
+            )));
+        }
     }
     let plan = source.load(args.config)?;
     let checks = exact_checks(&plan)?;

@@ -153,10 +153,18 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
     }
     let img_path = yaml.parent().unwrap_or(Path::new("")).join(&m.image);
     if !img_path.is_file() {
+        let what = if img_path.is_dir() {
+            "is a directory"
+        } else {
+            "does not exist"
+        };
         return Err(InputError::new(
             yaml,
             key_line("image"),
-            format!("map image {} does not exist", img_path.display()),
+            format!(
+                "map image {} {what}; expected a PGM or PNG file",
+                img_path.display()
+            ),
         ));
     }
     let bad_image = |e: &dyn std::fmt::Display| {
@@ -387,12 +395,25 @@ pub fn load_tcp(path: &Path) -> Result<Vec<TcpSample>, InputError> {
         .collect())
 }
 
+/// One object: `id`, `centroid`, `p0`, and the other keys `guider perceive` writes into its
+/// objects.json (read and ignored, so that its output feeds `guider eef`); any other key is a
+/// misspelling and refused.
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)] // perceive's extra keys are read only to be accepted
 struct ObjectIn {
     id: String,
     centroid: [f64; 3],
     #[serde(deserialize_with = "unit_probability")]
     p0: f64,
+    #[serde(default)]
+    pixels: serde::de::IgnoredAny,
+    #[serde(default)]
+    bbox: serde::de::IgnoredAny,
+    #[serde(default)]
+    feasible: serde::de::IgnoredAny,
+    #[serde(default)]
+    not_judged: serde::de::IgnoredAny,
 }
 
 fn unit_probability<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
@@ -406,8 +427,8 @@ fn unit_probability<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Er
     }
 }
 
-/// Reads `OBJECTS.json`: `[{"id": "...", "centroid": [x, y, z], "p0": 0.62}, ...]`; other keys
-/// are ignored.
+/// Reads `OBJECTS.json`: `[{"id": "...", "centroid": [x, y, z], "p0": 0.62}, ...]`, as `guider
+/// demo` writes it or as `guider perceive` does (whose further keys are ignored).
 pub fn load_objects(path: &Path) -> Result<Vec<ObjectSpec>, InputError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| InputError::new(path, None, format!("cannot read objects JSON: {e}")))?;
@@ -428,6 +449,27 @@ pub fn parse_objects(text: &str, path: &Path) -> Result<Vec<ObjectSpec>, InputEr
     }
     let mut out: Vec<ObjectSpec> = Vec::with_capacity(objs.len());
     for (i, o) in objs.into_iter().enumerate() {
+        if o.id.trim().is_empty() {
+            return Err(InputError::new(
+                path,
+                None,
+                format!("object [{i}]: empty id; expected a name (it heads an output column)"),
+            ));
+        }
+        if !o
+            .centroid
+            .iter()
+            .all(|c| c.is_finite() && c.abs() <= MAX_MAGNITUDE)
+        {
+            return Err(InputError::new(
+                path,
+                None,
+                format!(
+                    "object [{i}] `{}`: centroid {:?}; expected finite coordinates of at most {MAX_MAGNITUDE:e} m",
+                    o.id, o.centroid
+                ),
+            ));
+        }
         if out.iter().any(|p| p.id == o.id) {
             return Err(InputError::new(
                 path,

@@ -55,6 +55,9 @@ fn line_of(text: &str, needle: &str) -> Option<u64> {
 // ---------------------------------------------------------------------------------------------
 // Camera info
 
+/// The largest focal length accepted (px).
+pub const MAX_FOCAL_PX: f64 = 1e6;
+
 const CAMERA_KEYS: &str = "a ROS camera_info YAML (image_width, image_height, camera_matrix {rows: 3, cols: 3, data: [fx, 0, cx, 0, fy, cy, 0, 0, 1]}, ...)";
 
 #[derive(Deserialize)]
@@ -147,6 +150,14 @@ pub fn load_camera_info(path: &Path) -> Result<Intrinsics, InputError> {
     }
     let (fx, fy, cx, cy) = (data[0], data[4], data[2], data[5]);
     for (name, idx, v) in [("f_x", 0, fx), ("f_y", 4, fy)] {
+        // 10⁶ px is a 1000 × telephoto on a 1000 px sensor: beyond it, a unit error.
+        if v > MAX_FOCAL_PX {
+            return Err(err(
+                path,
+                line,
+                format!("camera_matrix: {name} = data[{idx}] = {v} px; expected at most {MAX_FOCAL_PX:e} px"),
+            ));
+        }
         if v <= 0.0 {
             let hint = if data.iter().all(|&d| d == 0.0) {
                 " (an all-zero camera_matrix means the camera is not calibrated)"
@@ -365,6 +376,21 @@ pub fn load_pose_json(path: &Path) -> Result<Pose, InputError> {
         };
         err(path, line, format!("expected {POSE_FORM}: {msg}"))
     })?;
+    if !p
+        .translation
+        .iter()
+        .all(|v| v.abs() <= super::text::MAX_MAGNITUDE)
+    {
+        return Err(err(
+            path,
+            line_of(&text, "\"translation\""),
+            format!(
+                "translation {:?}; expected at most {:e} m per coordinate",
+                p.translation,
+                super::text::MAX_MAGNITUDE
+            ),
+        ));
+    }
     pose_from_ros(p.translation, p.rotation)
         .map_err(|m| err(path, line_of(&text, "\"rotation\""), m))
 }

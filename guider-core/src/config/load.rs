@@ -243,10 +243,15 @@ fn resolve_extends(
     };
     let base_path = path.parent().unwrap_or(Path::new("")).join(target);
     if !base_path.is_file() {
+        let msg = if base_path.is_dir() {
+            "is a directory, not a config file"
+        } else {
+            "no such file"
+        };
         return Err(ConfigError::Extends {
             at: ext_at,
             target: base_path,
-            msg: "no such file".into(),
+            msg: msg.into(),
         });
     }
     let canon = base_path.canonicalize().unwrap_or(base_path.clone());
