@@ -434,13 +434,12 @@ pub fn eef(
     let f = out.join("probs.csv");
     // The csv writer quotes ids that hold a comma or a quote.
     let write = || -> Result<(), csv::Error> {
-        let mut w = csv::Writer::from_path(&f)?;
+        let mut w = guider_bag::atomic::csv_writer(&f)?;
         w.write_record(std::iter::once("t").chain(ids.iter().map(String::as_str)))?;
         for (t, p) in &rows {
             w.write_record(std::iter::once(t.to_string()).chain(p.iter().map(|v| v.to_string())))?;
         }
-        w.flush()?;
-        Ok(())
+        Ok(guider_bag::atomic::finish_csv(w)?)
     };
     write().map_err(|e| CliError::Output(f.clone(), e.to_string()))?;
     let t: Vec<f64> = rows.iter().map(|r| r.0).collect();

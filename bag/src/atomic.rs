@@ -51,6 +51,24 @@ where
     write(path, bytes.into_inner())
 }
 
+/// A CSV writer into an [`AtomicFile`]: the file appears at `path` on [`finish_csv`].
+///
+/// # Errors
+/// If the partial file cannot be created.
+pub fn csv_writer(path: impl AsRef<Path>) -> io::Result<csv::Writer<AtomicFile>> {
+    Ok(csv::Writer::from_writer(AtomicFile::create(path)?))
+}
+
+/// Flushes a [`csv_writer`] and renames its file into place.
+///
+/// # Errors
+/// If flushing or renaming fails (the partial file is then removed).
+pub fn finish_csv(w: csv::Writer<AtomicFile>) -> io::Result<()> {
+    w.into_inner()
+        .map_err(|e| io::Error::other(e.to_string()))?
+        .commit()
+}
+
 /// A buffered output file that becomes `path` only on [`commit`](Self::commit); dropped
 /// without it, it removes its partial file.
 #[derive(Debug)]

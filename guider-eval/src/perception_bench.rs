@@ -1004,7 +1004,7 @@ fn write_reports(
     };
     // scenes.csv
     let f = out.join("scenes.csv");
-    let mut w = csv::Writer::from_path(&f).map_err(csv_err(&f))?;
+    let mut w = guider_bag::atomic::csv_writer(&f).map_err(out_err(&f))?;
     let mut head: Vec<String> = [
         "scene",
         "seed",
@@ -1052,12 +1052,11 @@ fn write_reports(
         row.push(s.error.clone().unwrap_or_default().replace('\n', " "));
         w.write_record(&row).map_err(csv_err(&f))?;
     }
-    w.flush()
-        .map_err(|e| EvalError::Output(f.clone(), e.to_string()))?;
+    guider_bag::atomic::finish_csv(w).map_err(out_err(&f))?;
 
     // objects.csv
     let f = out.join("objects.csv");
-    let mut w = csv::Writer::from_path(&f).map_err(csv_err(&f))?;
+    let mut w = guider_bag::atomic::csv_writer(&f).map_err(out_err(&f))?;
     let mut head: Vec<String> = [
         "scene",
         "kind",
@@ -1147,8 +1146,7 @@ fn write_reports(
             w.write_record(&row).map_err(csv_err(&f))?;
         }
     }
-    w.flush()
-        .map_err(|e| EvalError::Output(f.clone(), e.to_string()))?;
+    guider_bag::atomic::finish_csv(w).map_err(out_err(&f))?;
 
     // timings.csv: the stage names of the first scene that ran, in plan order.
     let stages: Vec<String> = scenes
@@ -1157,7 +1155,7 @@ fn write_reports(
         .map(|s| s.stage_ms.iter().map(|x| x.0.clone()).collect())
         .unwrap_or_default();
     let f = out.join("timings.csv");
-    let mut w = csv::Writer::from_path(&f).map_err(csv_err(&f))?;
+    let mut w = guider_bag::atomic::csv_writer(&f).map_err(out_err(&f))?;
     let mut head = vec!["scene".to_string(), "whole_ms".to_string()];
     head.extend(stages.iter().map(|s| format!("{s}_ms")));
     w.write_record(&head).map_err(csv_err(&f))?;
@@ -1170,8 +1168,7 @@ fn write_reports(
         }));
         w.write_record(&row).map_err(csv_err(&f))?;
     }
-    w.flush()
-        .map_err(|e| EvalError::Output(f.clone(), e.to_string()))?;
+    guider_bag::atomic::finish_csv(w).map_err(out_err(&f))?;
 
     // summary.md
     let t = totals(scenes, checks);

@@ -177,3 +177,160 @@ exit 0
         );
     }
 }
+
+/// Every command that writes a folder, on disks of several sizes: each either succeeds with
+/// exactly the complete run's files, or fails in one `error:` line and leaves only files that
+/// equal the complete run's byte for byte (or no folder), never a `.partial`, and a manifest, if
+/// any, that says `"complete": false`.
+#[test]
+fn every_command_on_a_full_disk_leaves_only_complete_files() {
+    if std::env::var("GUIDER_SKIP_UNSHARE").as_deref() == Ok("1") {
+        eprintln!("skipped: GUIDER_SKIP_UNSHARE=1");
+        return;
+    }
+    let d = crate::tmp();
+    let g = env!("CARGO_BIN_EXE_guider");
+    // Inputs, on the ordinary disk.
+    let demo = d.path().join("demo");
+    assert!(Command::new(g)
+        .args(["demo", "--out"])
+        .arg(&demo)
+        .status()
+        .unwrap()
+        .success());
+    let trials = d.path().join("trials");
+    std::fs::create_dir(&trials).unwrap();
+    let world = guider_sim::defaults::warehouse().unwrap();
+    let task = guider_sim::defaults::task("T1").unwrap();
+    let cfg = guider_sim::SimConfig {
+        image_downscale: 4,
+        ..Default::default()
+    };
+    let style = guider_sim::Style::participant(1, 0).unwrap();
+    let t = guider_sim::simulate_with(&world, &task, &style, 1, 0, &cfg).unwrap();
+    guider::record::write_trial(&t, &trials.join("P1_T1.mcap")).unwrap();
+    let i = demo.join("inputs");
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let commands: Vec<(&str, Vec<String>)> = vec![
+        ("demo", vec!["demo".into()]),
+        (
+            "nav",
+            vec![
+                "nav".into(),
+                "--map".into(),
+                s(&i.join("warehouse.yaml")),
+                "--odom".into(),
+                s(&i.join("odom.csv")),
+            ],
+        ),
+        (
+            "eef",
+            vec![
+                "eef".into(),
+                "--objects".into(),
+                s(&i.join("objects.json")),
+                "--tcp".into(),
+                s(&i.join("tcp.csv")),
+            ],
+        ),
+        (
+            "replay",
+            vec!["replay".into(), s(&trials.join("P1_T1.mcap"))],
+        ),
+        ("evaluate", vec!["evaluate".into(), s(&trials)]),
+    ];
+    let script = r#"set -u
+# $1: the tmpfs size; the rest: the command (its --out is added).
+size="$1"; shift
+mount -t tmpfs -o size="$size" guider-full "$DISK" || exit 99
+"$G" --quiet "$@" --out "$DISK/out" 2> "$LOG"
+echo "rc=$?"
+if [ -e "$DISK/out" ]; then
+  (cd "$DISK/out" && find . -type f | sort | while read -r f; do echo "file $f $(md5sum < "$f" | cut -c1-32)"; done)
+  grep -q '"complete": false' "$DISK/out/guider-run.json" 2>/dev/null && echo "marked-incomplete"
+fi
+exit 0
+"#;
+    for (name, args) in &commands {
+        // The complete run, on the ordinary disk.
+        let full = d.path().join(format!("full-{name}"));
+        let o = Command::new(g)
+            .args(args)
+            .arg("--out")
+            .arg(&full)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let mut failures = 0;
+        for size in ["8k", "64k", "512k"] {
+            let disk = d.path().join(format!("disk-{name}-{size}"));
+            std::fs::create_dir(&disk).unwrap();
+            let log = d.path().join(format!("log-{name}-{size}"));
+            let o = Command::new("unshare")
+                .args([
+                    "-m",
+                    "--propagation",
+                    "private",
+                    "sh",
+                    "-c",
+                    script,
+                    "sh",
+                    size,
+                ])
+                .args(args)
+                .env("G", g)
+                .env("DISK", &disk)
+                .env("LOG", &log)
+                .output()
+                .expect("unshare runs (util-linux)");
+            let out = String::from_utf8_lossy(&o.stdout).into_owned();
+            assert!(
+                o.status.success(),
+                "{name} {size}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let err = std::fs::read_to_string(&log).unwrap();
+            let failed = !out.contains("rc=0");
+            failures += usize::from(failed);
+            if failed {
+                let errors = err.lines().filter(|l| l.starts_with("error: ")).count();
+                assert_eq!(errors, 1, "{name} {size}: {err}");
+                assert!(!err.contains("panicked"), "{name} {size}: {err}");
+            }
+            let mut files = 0;
+            for line in out.lines().filter_map(|l| l.strip_prefix("file ./")) {
+                let (file, sum) = line.rsplit_once(' ').unwrap();
+                assert!(
+                    !file.ends_with(".partial"),
+                    "{name} {size}: {file} left: {out}"
+                );
+                if file == "guider-run.json" {
+                    continue;
+                }
+                files += 1;
+                let want = Command::new("sh")
+                    .arg("-c")
+                    .arg(format!(
+                        "md5sum < '{}' | cut -c1-32",
+                        full.join(file).display()
+                    ))
+                    .output()
+                    .unwrap();
+                assert_eq!(
+                    sum,
+                    String::from_utf8_lossy(&want.stdout).trim(),
+                    "{name} {size}: {file} differs from the complete run's"
+                );
+            }
+            if failed && files > 0 {
+                assert!(out.contains("marked-incomplete"), "{name} {size}: {out}");
+            }
+        }
+        // The smallest disk is too small for every command: the failure path was taken.
+        assert!(failures > 0, "{name} fits in 8 KB?");
+    }
+}

@@ -29,6 +29,7 @@ mod readout;
 mod realsense;
 mod recording;
 mod registry;
+mod reliability;
 mod scheduler;
 mod stepping;
 mod suction;
