@@ -339,7 +339,7 @@ fn clap_error(e: &clap::Error) -> u8 {
 /// The command line `args` (the program name first, as `std::env::args` gives it) run in this
 /// process as the `guider` binary runs it: the command's text on stdout, a one-line error on
 /// stderr. Returns the exit code instead of exiting; a bad command line prints clap's message
-/// (the help for `--help`) and returns its code. The Python package's `guider.cli` is this.
+/// in one line (the help for `--help`) and returns its code. The Python package's `guider.cli` is this.
 pub fn run_args<I, T>(args: I) -> u8
 where
     I: IntoIterator<Item = T>,

@@ -13,7 +13,7 @@ use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::read::{ChunkReader, LinearReader};
+use mcap::read::LinearReader;
 use mcap::records::{op, Record};
 use mcap::sans_io::LinearReaderOptions;
 
@@ -478,11 +478,39 @@ impl McapFile {
         {
             return Err(bad("chunk header disagrees with the chunk index".into()));
         }
-        let reader = ChunkReader::new(header, &data).map_err(|e| bad(e.to_string()))?;
+        let _ = (header, data);
+        // The chunk's records through the sans-io reader with the record-length limit and the
+        // chunk CRC checked before any record is read. `mcap::read::ChunkReader` has neither: a
+        // corrupt record length inside a compressed chunk made it reserve that many bytes and
+        // panic with "capacity overflow" (found by tests/it/mcap_flips.rs).
+        let limit = usize::try_from(MAX_RECORD_BYTES).unwrap_or(usize::MAX);
+        let mut reader = mcap::sans_io::LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true)
+                .with_record_length_limit(limit)
+                .with_validate_chunk_crcs(true)
+                .with_prevalidate_chunk_crcs(true),
+        );
+        let mut fed = 0usize;
         let mut out = Vec::new();
-        for (pos, record) in reader.enumerate() {
-            match record.map_err(|e| bad(e.to_string()))? {
-                Record::Message { header, data } => {
+        let mut pos = 0u64;
+        while let Some(event) = reader.next_event() {
+            match event.map_err(|e| bad(e.to_string()))? {
+                mcap::sans_io::LinearReadEvent::ReadRequest(n) => {
+                    let n = n.min(bytes.len() - fed);
+                    reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                    reader.notify_read(n);
+                    fed += n;
+                }
+                mcap::sans_io::LinearReadEvent::Record { data, opcode } => {
+                    let record =
+                        mcap::parse_record(opcode, data).map_err(|e| bad(e.to_string()))?;
+                    let at = pos;
+                    pos += 1;
+                    let Record::Message { header, data } = record else {
+                        continue;
+                    };
                     if !self.channels.contains_key(&header.channel_id) {
                         return Err(bad(format!(
                             "message on unknown channel {}",
@@ -491,7 +519,7 @@ impl McapFile {
                     }
                     if wanted.contains(&header.channel_id) {
                         out.push((
-                            pos as u64,
+                            at,
                             FileMessage {
                                 channel_id: header.channel_id,
                                 sequence: header.sequence,
@@ -502,7 +530,6 @@ impl McapFile {
                         ));
                     }
                 }
-                _ => continue,
             }
         }
         Ok(out)

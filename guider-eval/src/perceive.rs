@@ -150,7 +150,8 @@ pub fn perceive_with(
     let f = out.join("objects.json");
     guider_bag::atomic::write(&f, serde_json::to_string_pretty(&objs).expect("json"))
         .map_err(out_err(&f))?;
-    let mut warnings = p.warnings;
+    let mut warnings = vision::camera_info_warnings(camera);
+    warnings.extend(p.warnings);
     if p.detections.objects.is_empty() {
         warnings.push("no object found".into());
     }

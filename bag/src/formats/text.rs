@@ -403,6 +403,7 @@ pub fn load_tcp(path: &Path) -> Result<Vec<TcpSample>, InputError> {
 #[allow(dead_code)] // perceive's extra keys are read only to be accepted
 struct ObjectIn {
     id: String,
+    #[serde(deserialize_with = "three_numbers")]
     centroid: [f64; 3],
     #[serde(deserialize_with = "unit_probability")]
     p0: f64,
@@ -414,6 +415,18 @@ struct ObjectIn {
     feasible: serde::de::IgnoredAny,
     #[serde(default)]
     not_judged: serde::de::IgnoredAny,
+}
+
+/// A centroid: three numbers, said in words when there are not three (serde's own message for
+/// a four-number array is "trailing characters").
+fn three_numbers<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "centroid has {} numbers; expected length 3, [x, y, z] (m)",
+            v.len()
+        ))
+    })
 }
 
 fn unit_probability<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {

@@ -74,6 +74,45 @@ struct MatrixYaml {
     data: Option<Vec<f64>>,
 }
 
+#[derive(Deserialize)]
+struct DistortionYaml {
+    distortion_model: Option<String>,
+    distortion_coefficients: Option<MatrixYaml>,
+}
+
+/// What a camera-info file says that guider's pinhole reprojection ignores: a distortion model
+/// other than `plumb_bob` / `rational_polynomial`, or coefficients that are not (about) zero. The
+/// images are then taken as rectified, which they are not; the warning says so (the file still
+/// loads: many drivers publish small coefficients for rectified streams). Empty when the file
+/// says nothing of distortion or cannot be read (its loader reports that).
+pub fn camera_info_warnings(path: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    let Ok(Some(y)) = serde_norway::from_str::<Option<DistortionYaml>>(&text) else {
+        return Vec::new();
+    };
+    let model = y.distortion_model.unwrap_or_default();
+    let coeffs = y
+        .distortion_coefficients
+        .and_then(|m| m.data)
+        .unwrap_or_default();
+    let mut w = Vec::new();
+    if !model.is_empty() && !["plumb_bob", "rational_polynomial"].contains(&model.as_str()) {
+        w.push(format!(
+            "{}: distortion_model {model:?} is taken as an undistorted pinhole; guider reprojects rectified images only (rectify them, e.g. with image_proc, and pass the rectified camera_info)",
+            path.display()
+        ));
+    }
+    if let Some(c) = coeffs.iter().find(|c| c.abs() > 1e-3) {
+        w.push(format!(
+            "{}: distortion coefficients {coeffs:?} (e.g. {c}) are ignored; guider reprojects rectified images only (rectify them and pass the rectified camera_info)",
+            path.display()
+        ));
+    }
+    w
+}
+
 /// Loads pinhole intrinsics from a ROS `camera_calibration_parsers` YAML file.
 ///
 /// # Errors

@@ -258,14 +258,15 @@ mod tests {
         });
         assert_eq!(
             e.to_string(),
-            "f.toml:2: key `scheduler.dt`: 2 is outside the valid range (0, 1]"
+            "f.toml:2: key `scheduler.dt`: 2 is outside the valid range [0.0001, 1]"
         );
+        // Finer than 10 kHz: refused by the range (see MIN_DT_S).
         let e = with("[scheduler]\ndt = 1e-10\n", |cx, top| {
             scheduler(cx, top).unwrap_err()
         });
         assert_eq!(
             e.to_string(),
-            "f.toml:2: key `scheduler.dt`: must be at least 1 ns"
+            "f.toml:2: key `scheduler.dt`: 0.0000000001 is outside the valid range [0.0001, 1]"
         );
         let e = with("[scheduler]\nd = 1\n", |cx, top| {
             scheduler(cx, top).unwrap_err()
