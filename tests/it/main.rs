@@ -9,6 +9,7 @@ mod determinism;
 mod docs;
 mod evaluate;
 mod external_plugin;
+mod fuzz_corpus;
 mod golden;
 mod installed;
 mod intent_mcap;

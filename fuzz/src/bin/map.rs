@@ -1,0 +1,5 @@
+//! AFL++ target `map`: [`guider_fuzz::targets::map`] on each input.
+
+fn main() {
+    afl::fuzz!(|data: &[u8]| guider_fuzz::targets::map(data));
+}
