@@ -13,9 +13,9 @@ use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::read::{ChunkReader, LinearReader};
+use mcap::read::LinearReader;
 use mcap::records::{op, Record};
-use mcap::sans_io::LinearReaderOptions;
+use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
 
 use crate::error::BagError;
 
@@ -467,8 +467,8 @@ impl McapFile {
                 "the chunk index does not point at a chunk record".into()
             ));
         }
-        let (header, data) = match mcap::parse_record(op::CHUNK, &bytes[9..]) {
-            Ok(Record::Chunk { header, data }) => (header, data),
+        let header = match mcap::parse_record(op::CHUNK, &bytes[9..]) {
+            Ok(Record::Chunk { header, .. }) => header,
             Ok(_) => return Err(bad("not a chunk record".into())),
             Err(e) => return Err(bad(e.to_string())),
         };
@@ -478,31 +478,54 @@ impl McapFile {
         {
             return Err(bad("chunk header disagrees with the chunk index".into()));
         }
-        let reader = ChunkReader::new(header, &data).map_err(|e| bad(e.to_string()))?;
+        // The chunk's records are read with a length limit: mcap's `ChunkReader` has none, and
+        // a damaged record length inside a compressed chunk made it allocate that many bytes
+        // (up to 2^64) and abort. No record is longer than the chunk it is in.
+        let limit = usize::try_from(chunk.length.max(chunk.uncompressed_size))
+            .map_err(|_| bad(format!("chunk of {} bytes", chunk.length)))?;
+        let mut reader = mcap::sans_io::LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true)
+                .with_validate_chunk_crcs(true)
+                .with_record_length_limit(limit),
+        );
+        let mut input: &[u8] = &bytes;
         let mut out = Vec::new();
-        for (pos, record) in reader.enumerate() {
-            match record.map_err(|e| bad(e.to_string()))? {
-                Record::Message { header, data } => {
-                    if !self.channels.contains_key(&header.channel_id) {
-                        return Err(bad(format!(
-                            "message on unknown channel {}",
-                            header.channel_id
-                        )));
-                    }
-                    if wanted.contains(&header.channel_id) {
-                        out.push((
-                            pos as u64,
-                            FileMessage {
-                                channel_id: header.channel_id,
-                                sequence: header.sequence,
-                                log_time: header.log_time,
-                                publish_time: header.publish_time,
-                                data: data.into_owned(),
-                            },
-                        ));
-                    }
+        let mut pos = 0u64;
+        while let Some(event) = reader.next_event() {
+            match event.map_err(|e| bad(e.to_string()))? {
+                LinearReadEvent::ReadRequest(need) => {
+                    let n = need.min(input.len());
+                    reader.insert(n).copy_from_slice(&input[..n]);
+                    reader.notify_read(n);
+                    input = &input[n..];
                 }
-                _ => continue,
+                LinearReadEvent::Record { data, opcode } => {
+                    let record =
+                        mcap::parse_record(opcode, data).map_err(|e| bad(e.to_string()))?;
+                    if let Record::Message { header, data } = record {
+                        if !self.channels.contains_key(&header.channel_id) {
+                            return Err(bad(format!(
+                                "message on unknown channel {}",
+                                header.channel_id
+                            )));
+                        }
+                        if wanted.contains(&header.channel_id) {
+                            out.push((
+                                pos,
+                                FileMessage {
+                                    channel_id: header.channel_id,
+                                    sequence: header.sequence,
+                                    log_time: header.log_time,
+                                    publish_time: header.publish_time,
+                                    data: data.into_owned(),
+                                },
+                            ));
+                        }
+                    }
+                    pos += 1;
+                }
             }
         }
         Ok(out)

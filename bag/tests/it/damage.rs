@@ -154,3 +154,20 @@ fn not_an_mcap_file() {
         .to_string();
     assert!(e.contains("absent.mcap") && e.contains("open"), "{e}");
 }
+
+/// Found by fuzzing (`fuzz/crashes/mcap/chunk_record_length_2e56`, docs/reliability.md): a record
+/// inside a compressed chunk whose length field says 2^56 bytes made mcap's `ChunkReader`
+/// allocate that much and abort the process. Now the chunk's records are read with a length limit.
+#[test]
+fn huge_record_length_inside_a_compressed_chunk_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.mcap");
+    std::fs::write(
+        &path,
+        include_bytes!("../../../fuzz/crashes/mcap/chunk_record_length_2e56"),
+    )
+    .unwrap();
+    let e = read_all(&path, false).unwrap_err().to_string();
+    let head = format!("{}: corrupt MCAP file: chunk at byte ", path.display());
+    assert!(e.starts_with(&head) && !e.contains('\n'), "{e}");
+}
