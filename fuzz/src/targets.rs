@@ -12,8 +12,11 @@ use std::path::{Path, PathBuf};
 use guider_bag::formats::{text, vision};
 use guider_bag::recording::{read_recording, InputSettings};
 
+/// A target's body: one input in, nothing out (a reader's `Err` is a normal outcome).
+pub type Body = fn(&[u8]);
+
 /// Every reader target: (name, body). The name is the binary's and the corpus folder's.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[(&str, Body)] = &[
     ("map", map),
     ("csv", csv),
     ("camera_info", camera_info),

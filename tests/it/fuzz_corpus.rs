@@ -16,7 +16,7 @@ fn fuzz_dir() -> PathBuf {
 }
 
 /// Every target: the reader targets and the config target.
-fn all_targets() -> Vec<(&'static str, fn(&[u8]))> {
+fn all_targets() -> Vec<(&'static str, targets::Body)> {
     let mut all = targets::TARGETS.to_vec();
     all.push(("config", config_target::config));
     all
@@ -24,7 +24,7 @@ fn all_targets() -> Vec<(&'static str, fn(&[u8]))> {
 
 /// Runs every file of `fuzz/corpus/<target>/` and `fuzz/crashes/<target>/` through `body` (in
 /// name order, each path printed first so that a panic names its input); returns how many.
-fn replay(target: &str, body: fn(&[u8])) -> usize {
+fn replay(target: &str, body: targets::Body) -> usize {
     let mut n = 0;
     for kind in ["corpus", "crashes"] {
         let Ok(entries) = std::fs::read_dir(fuzz_dir().join(kind).join(target)) else {
