@@ -17,7 +17,7 @@ use std::io;
 use std::path::Path;
 
 use guider_core::vision::{pose_from_ros, DepthImage, Intrinsics, Pose, RgbImage};
-use image::{ColorType, DynamicImage, ImageBuffer, ImageFormat, Luma, Rgb};
+use image::{ColorType, DynamicImage, ImageBuffer, ImageDecoder, ImageFormat, Luma, Rgb};
 use serde::Deserialize;
 
 use super::text::InputError;
@@ -238,7 +238,24 @@ fn open_image(path: &Path, what: &str) -> Result<DynamicImage, InputError> {
 /// usually a visualisation, not the depth itself).
 pub fn load_depth_png(path: &Path) -> Result<DepthImage, InputError> {
     const WHAT: &str = "a 16-bit grayscale PNG depth image in millimetres";
-    match open_image(path, WHAT)? {
+    // The pixel type is checked from the header, before decoding: decoding an image of another
+    // type only to refuse it took seconds and 0.5 GB for a 650-byte JPEG declaring a large size.
+    let decoder = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| err(path, None, format!("cannot read {WHAT}: {e}")))?
+        .into_decoder()
+        .map_err(|e| err(path, None, format!("expected {WHAT}: {e}")))?;
+    let color = decoder.color_type();
+    if color != ColorType::L16 {
+        return Err(err(
+            path,
+            None,
+            format!("expected {WHAT}, found {}", describe(color)),
+        ));
+    }
+    let decoded = DynamicImage::from_decoder(decoder)
+        .map_err(|e| err(path, None, format!("expected {WHAT}: {e}")))?;
+    match decoded {
         DynamicImage::ImageLuma16(b) => Ok(DepthImage {
             width: b.width(),
             height: b.height(),
@@ -545,6 +562,25 @@ projection_matrix:
         assert_eq!(
             e.to_string().split(':').next(),
             Some("/nonexistent/cam.yaml")
+        );
+    }
+
+    /// Found by fuzzing (`fuzz/crashes/depth_png/`, docs/reliability.md): a 650-byte JPEG whose
+    /// header declares a large image was decoded in full (7 s, 0.5 GB) only to be refused as
+    /// 8-bit; its pixel type is now refused from the header.
+    #[test]
+    fn a_jpeg_declaring_a_large_size_is_refused_before_decoding() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("depth.png");
+        std::fs::write(
+            &p,
+            include_bytes!("../../../fuzz/crashes/depth_png/jpeg_large_size_hang_2"),
+        )
+        .unwrap();
+        let e = load_depth_png(&p).unwrap_err();
+        assert_eq!(
+            e.msg,
+            "expected a 16-bit grayscale PNG depth image in millimetres, found an 8-bit RGB image"
         );
     }
 
