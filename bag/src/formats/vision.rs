@@ -253,7 +253,10 @@ pub fn load_depth_png(path: &Path) -> Result<DepthImage, InputError> {
             format!("expected {WHAT}, found {}", describe(color)),
         ));
     }
-    let decoded = DynamicImage::from_decoder(decoder)
+    // As `ImageReader::decode` does: the default allocation limit (512 MiB) for the pixels.
+    let decoded = image::Limits::default()
+        .reserve(decoder.total_bytes())
+        .and_then(|()| DynamicImage::from_decoder(decoder))
         .map_err(|e| err(path, None, format!("expected {WHAT}: {e}")))?;
     match decoded {
         DynamicImage::ImageLuma16(b) => Ok(DepthImage {
