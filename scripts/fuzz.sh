@@ -12,7 +12,7 @@
 # blow-up is a finding like a crash. Each campaign starts from fuzz/corpus/TARGET and writes into
 # $AFL_OUT/TARGET (default /tmp/afl-out); its execs_done and edges_found are printed from
 # fuzzer_stats at the end. Findings land in $AFL_OUT/TARGET/default/{crashes,hangs}: minimise
-# each with `cargo afl tmin -i FILE -o fuzz/crashes/TARGET/NAME -- fuzz/target/debug/TARGET`,
+# each with `cargo afl tmin -m 2048 -t 1000 -i FILE -o fuzz/crashes/TARGET/NAME -- fuzz/target/debug/TARGET`,
 # fix the reader, and `cargo test --test it -- fuzz_corpus` replays it from then on.
 set -euo pipefail
 
