@@ -483,7 +483,9 @@ impl McapFile {
         // chunk CRC checked before any record is read. `mcap::read::ChunkReader` has neither: a
         // corrupt record length inside a compressed chunk made it reserve that many bytes and
         // panic with "capacity overflow" (found by tests/it/mcap_flips.rs).
-        let limit = usize::try_from(MAX_RECORD_BYTES).unwrap_or(usize::MAX);
+        // No record inside a chunk is longer than the chunk's own uncompressed size.
+        let limit = usize::try_from(MAX_RECORD_BYTES.min(chunk.uncompressed_size.max(9)))
+            .unwrap_or(usize::MAX);
         let mut reader = mcap::sans_io::LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_skip_start_magic(true)
