@@ -210,6 +210,8 @@ fn every_command_on_a_full_disk_leaves_only_complete_files() {
     let t = guider_sim::simulate_with(&world, &task, &style, 1, 0, &cfg).unwrap();
     guider::record::write_trial(&t, &trials.join("P1_T1.mcap")).unwrap();
     let i = demo.join("inputs");
+    // A rendered tabletop scene (the bad-input corpus's fixture).
+    let scene = crate::bad_inputs::fixtures().dir.join("bench/scenes/s0000");
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
     let commands: Vec<(&str, Vec<String>)> = vec![
         ("demo", vec!["demo".into()]),
@@ -238,6 +240,20 @@ fn every_command_on_a_full_disk_leaves_only_complete_files() {
             vec!["replay".into(), s(&trials.join("P1_T1.mcap"))],
         ),
         ("evaluate", vec!["evaluate".into(), s(&trials)]),
+        (
+            "perceive",
+            vec![
+                "perceive".into(),
+                "--rgb".into(),
+                s(&scene.join("rgb.png")),
+                "--depth".into(),
+                s(&scene.join("depth.png")),
+                "--camera".into(),
+                s(&scene.join("camera.yaml")),
+                "--pose".into(),
+                s(&scene.join("pose.json")),
+            ],
+        ),
     ];
     let script = r#"set -u
 # $1: the tmpfs size; the rest: the command (its --out is added).

@@ -1,6 +1,6 @@
 //! Bounded work (issue 17, item 2): an allocation the system refuses is one line and exit 2,
-//! and the peak memory of the main commands on ordinary inputs stays within 200 MB + 20 × the
-//! size of their inputs.
+//! and the peak memory of the main commands (nav, eef, replay, perceive, evaluate) on ordinary
+//! inputs stays within 200 MB + 20 × the size of their inputs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -130,6 +130,39 @@ fn peak_memory_stays_within_200_mb_plus_20_times_the_input() {
             size_of(&[&trial]),
         ),
     ];
+    let scene = crate::bad_inputs::fixtures().dir.join("bench/scenes/s0000");
+    let files = ["rgb.png", "depth.png", "camera.yaml", "pose.json"].map(|f| scene.join(f));
+    let mut cases = cases;
+    cases.push((
+        "perceive",
+        vec![
+            "perceive".into(),
+            "--rgb".into(),
+            files[0].clone().into(),
+            "--depth".into(),
+            files[1].clone().into(),
+            "--camera".into(),
+            files[2].clone().into(),
+            "--pose".into(),
+            files[3].clone().into(),
+            "--out".into(),
+            out("perceive"),
+        ],
+        size_of(&files.iter().map(PathBuf::as_path).collect::<Vec<_>>()),
+    ));
+    let trials = d.path().join("trials");
+    std::fs::create_dir(&trials).unwrap();
+    std::fs::copy(&trial, trials.join("P1_T1.mcap")).unwrap();
+    cases.push((
+        "evaluate",
+        vec![
+            "evaluate".into(),
+            trials.clone().into(),
+            "--out".into(),
+            out("evaluate"),
+        ],
+        size_of(&[&trial]),
+    ));
     for (name, args, input) in cases {
         let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
         let peak = peak_kb(&args) * 1024;
