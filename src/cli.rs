@@ -564,16 +564,7 @@ fn run(cli: Cli) -> u8 {
             .and_then(|()| run_command(&cli)),
         Some(o) => OutputDir::prepare(o.path, o.command, o.key, &o.inputs, cli.force)
             .map_err(CliError::from)
-            .and_then(|dir| match run_command(&cli) {
-                Ok(text) => {
-                    dir.finish()?;
-                    Ok(text)
-                }
-                Err(e) => {
-                    dir.abandon();
-                    Err(e)
-                }
-            }),
+            .and_then(|dir| dir.close(run_command(&cli))),
     };
     match result {
         Ok(text) => {

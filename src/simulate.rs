@@ -278,13 +278,7 @@ pub fn study(
             world: None,
             progress,
         });
-        match done {
-            Ok(_) => drop(dir.finish()?),
-            Err(e) => {
-                dir.abandon();
-                return Err(e);
-            }
-        }
+        dir.close(done)?;
     }
     let evaluation = out.join("evaluation");
     let key = [("trials".to_string(), trials.display().to_string())].into();
@@ -298,14 +292,5 @@ pub fn study(
             progress,
         )?)
     });
-    match table {
-        Ok(t) => {
-            dir.finish()?;
-            Ok(t)
-        }
-        Err(e) => {
-            dir.abandon();
-            Err(e)
-        }
-    }
+    dir.close(table)
 }

@@ -418,6 +418,24 @@ impl OutputDir {
         Ok(self.manifest)
     }
 
+    /// Ends the run with the command's result: [`finish`](Self::finish) when it succeeded
+    /// (a failure to write the manifest becomes the error), [`abandon`](Self::abandon) when not.
+    ///
+    /// # Errors
+    /// The command's error, or the manifest's.
+    pub fn close<T, E: From<OutputDirError>>(self, result: Result<T, E>) -> Result<T, E> {
+        match result {
+            Ok(v) => {
+                self.finish()?;
+                Ok(v)
+            }
+            Err(e) => {
+                self.abandon();
+                Err(e)
+            }
+        }
+    }
+
     /// The command failed. When it wrote nothing, the folder is put back as it was (the
     /// previous run's files and manifest restored, or the folder removed when this run made
     /// it); else its files stay, marked incomplete, and the previous run's are deleted.

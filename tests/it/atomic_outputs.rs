@@ -190,28 +190,12 @@ fn every_command_on_a_full_disk_leaves_only_complete_files() {
     }
     let d = crate::tmp();
     let g = env!("CARGO_BIN_EXE_guider");
-    // Inputs, on the ordinary disk.
-    let demo = d.path().join("demo");
-    assert!(Command::new(g)
-        .args(["demo", "--out"])
-        .arg(&demo)
-        .status()
-        .unwrap()
-        .success());
-    let trials = d.path().join("trials");
-    std::fs::create_dir(&trials).unwrap();
-    let world = guider_sim::defaults::warehouse().unwrap();
-    let task = guider_sim::defaults::task("T1").unwrap();
-    let cfg = guider_sim::SimConfig {
-        image_downscale: 4,
-        ..Default::default()
-    };
-    let style = guider_sim::Style::participant(1, 0).unwrap();
-    let t = guider_sim::simulate_with(&world, &task, &style, 1, 0, &cfg).unwrap();
-    guider::record::write_trial(&t, &trials.join("P1_T1.mcap")).unwrap();
-    let i = demo.join("inputs");
-    // A rendered tabletop scene (the bad-input corpus's fixture).
-    let scene = crate::bad_inputs::fixtures().dir.join("bench/scenes/s0000");
+    // Inputs, on the ordinary disk: the bad-input corpus's fixtures (the demo's inputs, a
+    // folder holding a short simulated T1 trial, a rendered tabletop scene).
+    let f = crate::bad_inputs::fixtures();
+    let i = f.dir.join("demo/inputs");
+    let trials = f.dir.join("trials");
+    let scene = f.dir.join("bench/scenes/s0000");
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
     let commands: Vec<(&str, Vec<String>)> = vec![
         ("demo", vec!["demo".into()]),

@@ -216,33 +216,28 @@ fn absurd_timestamps_are_refused_not_run() {
     let dir = d.path();
     let map = guider::demo::write_map(dir, "m", &guider::demo::warehouse()).unwrap();
     let out = dir.join("out");
+    let nav = |odom: &str| {
+        guider(&[
+            "nav",
+            "--map",
+            map.to_str().unwrap(),
+            "--odom",
+            odom,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     let f = write(
         dir,
         "huge.csv",
         "t,x,y,vx,vy\n-9.3e9,0,0,0,0\n9.3e9,1,0,0,0\n",
     );
-    let (code, _, err) = guider(&[
-        "nav",
-        "--map",
-        map.to_str().unwrap(),
-        "--odom",
-        &f,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (code, _, err) = nav(&f);
     assert_eq!(code, 2);
     one_line_error(&err, &["huge.csv:2", "out of range"]);
     // A gap of 10⁷ s inside one stream: refused at its line (it would be 2.5·10⁹ idle ticks).
     let f = write(dir, "long.csv", "t,x,y,vx,vy\n0,0,0,0,0\n1e7,1,0,0,0\n");
-    let (code, _, err) = guider(&[
-        "nav",
-        "--map",
-        map.to_str().unwrap(),
-        "--odom",
-        &f,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (code, _, err) = nav(&f);
     assert_eq!(code, 2);
     one_line_error(&err, &["long.csv:3", "time gap of 10000000 s", "3600 s"]);
     // No gap over an hour, but 1200 hours in all: 1.08·10⁹ ticks of 4 ms, over the 10⁹ cap.
@@ -250,15 +245,7 @@ fn absurd_timestamps_are_refused_not_run() {
         .map(|k| format!("{},0,0,0,0\n", k * 3600))
         .collect();
     let f = write(dir, "longer.csv", &format!("t,x,y,vx,vy\n{rows}"));
-    let (code, _, err) = guider(&[
-        "nav",
-        "--map",
-        map.to_str().unwrap(),
-        "--odom",
-        &f,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (code, _, err) = nav(&f);
     assert_eq!(code, 2);
     one_line_error(&err, &["longer.csv", "1080000001 ticks", "time column"]);
 }
