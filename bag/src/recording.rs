@@ -124,7 +124,9 @@ pub struct InputSettings {
     pub topics: Topics,
     /// The fixed frame everything is expressed in; default `"map"`.
     pub map_frame: String,
-    /// The robot base frame; default `"base_link"`.
+    /// The robot base frame, the odometry's `child_frame_id`; default `"base_link"`. guider
+    /// reads the base pose from the odometry itself, so a recording whose odometry names another
+    /// child frame is read all the same, with a warning.
     pub base_frame: String,
     /// A TF frame to read the TCP from (e.g. `"tool0"`); empty (default) reads the `tcp` topic.
     pub tcp_frame: String,
@@ -551,8 +553,19 @@ pub fn read_recording(path: &Path, s: &InputSettings) -> Result<Recording, Recor
     // Odometry, rotated into the map frame.
     let mut odom = Vec::new();
     let mut warned_frame = false;
+    let mut warned_child = false;
     for (_, m) in read::<Odometry>(&bag, path, &tp.odom, false)? {
         let t = stamp_ns(&m.header.stamp);
+        // The odometry's child frame is the base (REP 105); a different name means the config
+        // and the recording disagree about which frame is the robot. The pose is read either
+        // way (guider needs no base-frame TF), so this is a warning, not an error.
+        if !warned_child && !m.child_frame_id.is_empty() && m.child_frame_id != s.base_frame {
+            warnings.push(format!(
+                "topic {}: child_frame_id {:?}, but [input] base_frame is {:?}; the odometry is read as the base's pose (set base_frame to silence this)",
+                tp.odom, m.child_frame_id, s.base_frame
+            ));
+            warned_child = true;
+        }
         let p = &m.pose.pose;
         let Some(pose_in_frame) = iso([p.position.x, p.position.y, p.position.z], &p.orientation)
         else {

@@ -334,14 +334,6 @@ fn mutate_trial(t: &mut guider_sim::Trial, name: &str) {
             let first = t.events.iter().map(|e| e.t_ns).min().unwrap();
             t.events[g].t_ns = first - 1_000_000_000;
         }
-        // The odometry's stamps run backwards: the second half reversed in time.
-        "odom-stamps-backwards" => {
-            let n = t.odom.len();
-            let stamps: Vec<i64> = t.odom[n / 2..].iter().map(|o| o.t_ns).rev().collect();
-            for (o, s) in t.odom[n / 2..].iter_mut().zip(stamps) {
-                o.t_ns = s;
-            }
-        }
         // Two odometry samples an hour apart in the middle of the trial.
         "odom-hour-gap" => {
             let n = t.odom.len();

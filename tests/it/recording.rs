@@ -629,3 +629,83 @@ fn replay_writes_the_timeline_and_scores_both_phases_the_same_way_twice() {
         assert!(d.path().join("a").join(f).is_file(), "{f}");
     }
 }
+
+/// A trial re-written message by message by Foxglove's `mcap_ros2` writer (its own chunking,
+/// zstd, schema and index records; `bag/tests/python/rewrite_bag.py`) replays to the same
+/// timeline, metrics and baselines, byte for byte, as the file guider wrote; and the same copy
+/// with two odometry header stamps exchanged (stamps running backwards in log order once, which
+/// guider's own writer cannot produce) replays with a warning that says so.
+#[test]
+fn a_trial_rewritten_by_mcap_ros2_replays_to_the_same_bytes() {
+    let ok = crate::python()
+        .args(["-c", "import mcap_ros2"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert_eq!(
+            std::env::var("GUIDER_SKIP_PYTHON").as_deref(),
+            Ok("1"),
+            "python cannot import mcap_ros2: run the README's test command (it makes .venv) or set GUIDER_SKIP_PYTHON=1"
+        );
+        return;
+    }
+    // Each copy is `trial.mcap` in its own folder and is replayed from there, so that the
+    // path metrics.json records is the same.
+    let d = crate::tmp();
+    std::fs::create_dir_all(d.path().join("ours")).unwrap();
+    let ours = write(&trial(), &d.path().join("ours"));
+    let rewrite = |name: &str, extra: &[&str]| {
+        std::fs::create_dir_all(d.path().join(name)).unwrap();
+        let out = d.path().join(name).join("trial.mcap");
+        let o = crate::python()
+            .arg(crate::root().join("bag/tests/python/rewrite_bag.py"))
+            .arg(&ours)
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let theirs = rewrite("theirs", &[]);
+    let swapped = rewrite("swapped", &["--swap-odom-stamps", "/odom"]);
+    assert_ne!(
+        std::fs::read(&ours).unwrap(),
+        std::fs::read(&theirs).unwrap(),
+        "the copy should be laid out by mcap_ros2, not be guider's bytes"
+    );
+    let bin = env!("CARGO_BIN_EXE_guider");
+    let replay = |bag: &Path, out: &str| {
+        let out = d.path().join(out);
+        let o = Command::new(bin)
+            .current_dir(bag.parent().unwrap())
+            .arg("--quiet")
+            .arg("replay")
+            .arg("trial.mcap")
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let files: Vec<Vec<u8>> = ["timeline.csv", "metrics.json", "baselines.csv"]
+            .iter()
+            .map(|f| std::fs::read(out.join(f)).unwrap())
+            .collect();
+        (files, String::from_utf8(o.stderr).unwrap())
+    };
+    let (a, a_err) = replay(&ours, "ours-out");
+    let (b, b_err) = replay(&theirs, "theirs-out");
+    assert!(a == b, "the mcap_ros2 copy replays to other bytes");
+    assert!(
+        !a_err.contains("backwards") && !b_err.contains("earlier than"),
+        "{b_err}"
+    );
+    let (_, s_err) = replay(&swapped, "swapped-out");
+    assert!(
+        s_err.contains("warning: ")
+            && s_err.contains(
+                "topic /odom: 1 header stamp(s) earlier than the message before (in log order)"
+            ),
+        "{s_err}"
+    );
+}

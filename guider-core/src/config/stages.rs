@@ -165,13 +165,21 @@ fn kind(
             ))
         }
         None => {
+            // A file that extends nothing and names no plugin was most likely meant as a
+            // variant of another config (an ablation variant, a tuned copy): say so first.
+            let standalone = cx.origins.values().all(|l| l.file == cx.path);
+            let hint = if standalone {
+                " (this file extends no config: to change a base config's parameters, add `extends = \"BASE.toml\"`)"
+            } else {
+                ""
+            };
             return Err(cx.err(
                 key,
                 format!(
-                    "missing `kind`; registered plugins: {}",
+                    "missing `kind`{hint}; registered plugins: {}",
                     registry.names().join(", ")
                 ),
-            ))
+            ));
         }
     };
     registry
@@ -284,7 +292,7 @@ fn check_used(cx: &Ctx<'_>, shared: &Shared<'_>, used: &Used) -> Result<(), Conf
 
 #[cfg(test)]
 mod tests {
-    use crate::config::mock::{plan, plan_err};
+    use crate::config::mock::{self, plan, plan_err};
 
     fn params_of(text: &str, stage: &str) -> toml::Table {
         let p = plan(text).unwrap();
@@ -378,7 +386,7 @@ mod tests {
         );
         assert_eq!(
             plan_err("[stages.a]\ntrigger = \"tick\"\n"),
-            "f.toml:1: key `stages.a`: missing `kind`; registered plugins: test.kin, test.layer, test.max, test.source"
+            "f.toml:1: key `stages.a`: missing `kind` (this file extends no config: to change a base config's parameters, add `extends = \"BASE.toml\"`); registered plugins: test.kin, test.layer, test.max, test.source"
         );
         assert_eq!(
             plan_err("[stages.a]\nkind = 3\n"),
@@ -399,6 +407,32 @@ mod tests {
         assert_eq!(
             plan_err("[stages]\na = 1\n"),
             "f.toml:2: key `stages.a`: expected a table, found integer"
+        );
+    }
+
+    #[test]
+    fn a_missing_kind_in_a_file_that_extends_a_base_gets_no_extends_hint() {
+        let d = std::env::temp_dir().join(format!("guider-core-stages-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("base.toml"), "[stages.a]\nkind = \"test.kin\"\n").unwrap();
+        let child = d.join("child.toml");
+        std::fs::write(
+            &child,
+            "extends = \"base.toml\"\n[stages.b]\ntrigger = \"tick\"\n",
+        )
+        .unwrap();
+        let err = match crate::load_config(&child, &mock::registry()) {
+            Ok(_) => panic!("a stage without `kind` is an error"),
+            Err(e) => e.to_string(),
+        };
+        let _ = std::fs::remove_dir_all(&d);
+        assert_eq!(
+            err,
+            format!(
+                "{}:2: key `stages.b`: missing `kind`; registered plugins: test.kin, test.layer, test.max, test.source",
+                child.display()
+            )
         );
     }
 
