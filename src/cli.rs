@@ -15,6 +15,12 @@ use std::process::ExitCode;
 use crate::commands::{self, CliError};
 use clap::{Parser, Subcommand};
 use guider_bag::output_dir::{refuse_file_overwriting_input, OutputDir};
+use guider_eval::shard::Shard;
+
+/// `--shard K/N`.
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s)
+}
 
 /// GUIDER: global user intent dual-phase estimation for teleoperated mobile manipulators.
 #[derive(Parser)]
@@ -149,6 +155,10 @@ enum Command {
         /// A world TOML file instead of the built-in warehouse (configs/worlds/warehouse.toml).
         #[arg(long)]
         world: Option<PathBuf>,
+        /// Do only shard K of N of the work (1 ≤ K ≤ N): every N-th unit from the K-th, written
+        /// with a shard.json for `guider merge` (docs/cluster.md).
+        #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+        shard: Option<Shard>,
     },
     /// Replay one recording (simulated or real) through the dual-phase pipeline: timeline, metrics, plots.
     Replay {
@@ -180,6 +190,10 @@ enum Command {
         /// Output folder: trials.csv, summary.csv, table.md, trials/<name>/.
         #[arg(long)]
         out: PathBuf,
+        /// Do only shard K of N of the work (1 ≤ K ≤ N): every N-th unit from the K-th, written
+        /// with a shard.json for `guider merge` (docs/cluster.md).
+        #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+        shard: Option<Shard>,
     },
     /// Every variant of a base config over the same trials, each paired with the base: an
     /// ablation or sensitivity study from config files alone.
@@ -200,6 +214,47 @@ enum Command {
         /// Seed of the bootstrap intervals.
         #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
+        /// Do only shard K of N of the work (1 ≤ K ≤ N): every N-th unit from the K-th, written
+        /// with a shard.json for `guider merge` (docs/cluster.md).
+        #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+        shard: Option<Shard>,
+    },
+    /// Put the parts of a sharded simulate, evaluate or ablate together: the files one process
+    /// writes, byte for byte; a shard missing or given twice, or parts of another study, is an error.
+    Merge {
+        /// The parts: the --out folders of the shards (any order).
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write Slurm scripts for a sharded run: a job array (one shard per task), a merge job that
+    /// waits for it, and submit.sh that submits both (docs/cluster.md).
+    SlurmScript {
+        /// Number of shards (array tasks).
+        #[arg(long)]
+        shards: u32,
+        /// Folder for the scripts (array.sbatch, merge.sbatch, submit.sh, logs/).
+        #[arg(long)]
+        scripts: PathBuf,
+        /// Slurm partition (default: the cluster's default partition).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per array task, as Slurm takes it (default: from the measured cost per unit,
+        /// docs/cluster.md).
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per array task.
+        #[arg(long, default_value_t = 2)]
+        cpus: u32,
+        /// Memory per array task, as Slurm takes it (default: from the measured peak, docs/cluster.md).
+        #[arg(long)]
+        mem: Option<String>,
+        /// The command to shard: simulate, evaluate or ablate with its arguments, --out being
+        /// where the merged result goes.
+        #[arg(required = true, trailing_var_arg = true, allow_hyphen_values = true)]
+        command: Vec<String>,
     },
     /// The whole study on built-in defaults: simulate the 25 trials (once, cached) and evaluate them.
     Study {
@@ -477,14 +532,13 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
             tasks,
             seed,
             world,
+            shard,
         } => {
             inputs.extend(world.as_deref());
-            folder(
-                out,
-                "simulate",
-                crate::simulate::simulate_key(*participants, tasks, *seed, world.as_deref()),
-                inputs,
-            )
+            let mut k =
+                crate::simulate::simulate_key(*participants, tasks, *seed, world.as_deref());
+            k.extend(shard.map(|s| ("shard".to_string(), s.to_string())));
+            folder(out, "simulate", k, inputs)
         }
         Command::Replay {
             trial,
@@ -509,11 +563,21 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
             trials,
             config: c,
             out,
+            shard,
         } => {
             inputs.extend(c.as_deref());
             inputs.push(trials);
-            let k = key(&[("trials", shown(trials)), ("config", config(c))]);
+            let mut k = key(&[("trials", shown(trials)), ("config", config(c))]);
+            k.extend(shard.map(|s| ("shard".to_string(), s.to_string())));
             folder(out, "evaluate", k, inputs)
+        }
+        Command::Merge { parts, out } => {
+            inputs.extend(parts.iter().map(PathBuf::as_path));
+            let names: Vec<String> = parts.iter().map(|p| shown(p)).collect();
+            folder(out, "merge", key(&[("parts", names.join(","))]), inputs)
+        }
+        Command::SlurmScript { scripts, .. } => {
+            folder(scripts, "slurm-script", BTreeMap::new(), inputs)
         }
         Command::Ablate {
             base,
@@ -521,6 +585,7 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
             trials,
             out,
             seed,
+            shard,
         } => {
             inputs.extend([base.as_path(), trials]);
             inputs.extend(variants.iter().map(PathBuf::as_path));
@@ -531,6 +596,8 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
                 ("trials", shown(trials)),
                 ("seed", seed.to_string()),
             ]);
+            let mut k = k;
+            k.extend(shard.map(|s| ("shard".to_string(), s.to_string())));
             folder(out, "ablate", k, inputs)
         }
         Command::TrainForecaster {
@@ -665,6 +732,7 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             tasks,
             seed,
             world,
+            shard,
         } => crate::simulate::simulate(&crate::simulate::SimulateArgs {
             out,
             participants: *participants,
@@ -672,6 +740,7 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             seed: *seed,
             world: world.as_deref(),
             progress,
+            shard: *shard,
         }),
         Command::PerceptionBench {
             scenes,
@@ -704,8 +773,17 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             trials,
             config,
             out,
-        } => commands::with_source(|s| {
-            guider_eval::evaluate::evaluate(s, trials, config.as_deref(), out, progress)
+            shard,
+        } => commands::with_source(|s| match shard {
+            None => guider_eval::evaluate::evaluate(s, trials, config.as_deref(), out, progress),
+            Some(sh) => guider_eval::evaluate::evaluate_shard(
+                s,
+                trials,
+                config.as_deref(),
+                out,
+                progress,
+                *sh,
+            ),
         }),
         Command::Ablate {
             base,
@@ -713,18 +791,38 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             trials,
             out,
             seed,
+            shard,
         } => commands::with_source(|s| {
-            guider_eval::ablate::ablate(
-                s,
-                &guider_eval::ablate::AblateArgs {
-                    base,
-                    variants,
-                    trials,
-                    out,
-                    seed: *seed,
-                    progress,
-                },
-            )
+            let args = guider_eval::ablate::AblateArgs {
+                base,
+                variants,
+                trials,
+                out,
+                seed: *seed,
+                progress,
+            };
+            match shard {
+                None => guider_eval::ablate::ablate(s, &args),
+                Some(sh) => guider_eval::ablate::ablate_shard(s, &args, *sh),
+            }
+        }),
+        Command::Merge { parts, out } => crate::simulate::merge(parts, out),
+        Command::SlurmScript {
+            shards,
+            scripts,
+            partition,
+            time,
+            cpus,
+            mem,
+            command,
+        } => slurm_script(&crate::slurm::SlurmArgs {
+            shards: *shards,
+            scripts,
+            partition: partition.as_deref(),
+            time: time.as_deref(),
+            cpus: *cpus,
+            mem: mem.as_deref(),
+            command,
         }),
         Command::Replay {
             trial,
@@ -769,4 +867,65 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             participants,
         } => crate::simulate::study(out, *seed, *participants, progress, cli.force),
     }
+}
+
+/// `slurm-script`: the command to shard parsed as guider parses it, and its units counted.
+fn slurm_script(a: &crate::slurm::SlurmArgs<'_>) -> Result<String, CliError> {
+    use crate::slurm::Sharded;
+    let words = std::iter::once("guider".to_string()).chain(a.command.iter().cloned());
+    let inner = Cli::try_parse_from(words).map_err(|e| {
+        let text = e.render().to_string();
+        let first = text
+            .lines()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("")
+            .trim();
+        CliError::Usage(format!(
+            "the command to shard: {}",
+            first.trim_start_matches("error: ")
+        ))
+    })?;
+    let job = match inner.command {
+        Command::Simulate {
+            out,
+            participants,
+            tasks,
+            ..
+        } => Sharded {
+            name: "simulate",
+            out,
+            units: participants as usize * tasks.len(),
+        },
+        Command::Evaluate { trials, out, .. } => Sharded {
+            name: "evaluate",
+            out,
+            units: guider_eval::evaluate::trial_files(&trials)?.len(),
+        },
+        Command::Ablate {
+            base,
+            variants,
+            trials,
+            out,
+            ..
+        } => {
+            let src = commands::config_source()?;
+            guider_core::load_config(&base, src.registry)?;
+            let mut arms = 1;
+            for v in &variants {
+                arms += guider_core::load_variants(v, src.registry)?.len();
+            }
+            Sharded {
+                name: "ablate",
+                out,
+                units: arms * guider_eval::evaluate::trial_files(&trials)?.len(),
+            }
+        }
+        _ => {
+            return Err(CliError::Usage(format!(
+                "slurm-script shards simulate, evaluate or ablate; found `{}`",
+                a.command[0]
+            )))
+        }
+    };
+    crate::slurm::write_scripts(a, &job)
 }

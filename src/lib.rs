@@ -10,6 +10,7 @@ pub mod demo;
 pub mod record;
 pub mod scan;
 pub mod simulate;
+pub mod slurm;
 pub mod train_forecaster;
 
 /// Keeps every plugin crate linked (their `inventory` registrations would otherwise be dropped).

@@ -6,6 +6,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::commands::{out_err, CliError};
+use guider_eval::shard::{Shard, ShardManifest};
 
 /// What `guider simulate` does: which participants, which tasks, which seed, which world.
 #[derive(Debug, Clone)]
@@ -22,6 +23,8 @@ pub struct SimulateArgs<'a> {
     pub world: Option<&'a Path>,
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Only this shard's trials, with a `shard.json` for `guider merge` (issue 18).
+    pub shard: Option<Shard>,
 }
 
 fn sim_err(e: guider_sim::SimError) -> CliError {
@@ -97,9 +100,14 @@ pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
     std::fs::create_dir_all(a.out).map_err(out_err(a.out))?;
     // The world's grid as a map_server map, for `guider nav` and for people.
     crate::demo::write_map(a.out, "map", world.grid()).map_err(out_err(a.out))?;
-    let jobs: Vec<(u32, usize)> = (1..=a.participants)
+    let all: Vec<(u32, usize)> = (1..=a.participants)
         .flat_map(|k| (0..tasks.len()).map(move |t| (k, t)))
         .collect();
+    let unit = |&(k, t): &(u32, usize)| format!("P{k}_{}.mcap", tasks[t].name());
+    let jobs: Vec<(u32, usize)> = match a.shard {
+        None => all.clone(),
+        Some(sh) => sh.select(all.len()).into_iter().map(|i| all[i]).collect(),
+    };
     let bar = guider_eval::progress::progress_bar(jobs.len(), "simulate", "trials", a.progress);
     let results: Vec<Result<String, CliError>> = jobs
         .par_iter()
@@ -119,6 +127,33 @@ pub fn simulate(a: &SimulateArgs<'_>) -> Result<String, CliError> {
     let mut names = Vec::new();
     for r in results {
         names.push(r?);
+    }
+    if let Some(sh) = a.shard {
+        let mut inputs = std::collections::BTreeMap::new();
+        for p in a.world.iter().copied().chain(
+            a.tasks
+                .iter()
+                .map(Path::new)
+                .filter(|p| p.extension().is_some_and(|e| e == "toml")),
+        ) {
+            inputs.insert(p.display().to_string(), guider_eval::shard::file_hash(p)?);
+        }
+        let m = ShardManifest::new(
+            "simulate",
+            sh,
+            simulate_key(a.participants, &a.tasks, a.seed, a.world),
+            Default::default(),
+            inputs,
+            all.iter().map(unit).collect(),
+        );
+        guider_eval::shard::write_manifest(a.out, &m)?;
+        return Ok(format!(
+            "shard {sh}: {} of {} trials in {}; merge the {} parts with `guider merge`\n",
+            names.len(),
+            all.len(),
+            a.out.display(),
+            sh.n
+        ));
     }
     Ok(format!(
         "{} trials ({} participants × {} tasks, seed {}) in {}\n",
@@ -277,6 +312,7 @@ pub fn study(
             seed,
             world: None,
             progress,
+            shard: None,
         });
         dir.close(done)?;
     }
@@ -293,4 +329,61 @@ pub fn study(
         )?)
     });
     dir.close(table)
+}
+
+/// `guider merge PART_DIR... --out DIR`: the parts of one sharded `simulate`, `evaluate` or
+/// `ablate` (checked by [`guider_eval::shard::read_parts`]) put together into the files the
+/// command writes in one process, byte for byte.
+pub fn merge(parts: &[std::path::PathBuf], out: &Path) -> Result<String, CliError> {
+    let parts = guider_eval::shard::read_parts(parts)?;
+    let command = parts[0].1.command.clone();
+    let text = match command.as_str() {
+        "simulate" => merge_simulation(&parts, out)?,
+        "evaluate" => crate::commands::with_source(|s| {
+            guider_eval::evaluate::merge_evaluation(s, &parts, out)
+        })?,
+        "ablate" => {
+            crate::commands::with_source(|s| guider_eval::ablate::merge_ablation(s, &parts, out))?
+        }
+        c => {
+            return Err(CliError::Usage(format!(
+                "{}: parts of `guider {c}` cannot be merged (simulate, evaluate, ablate)",
+                parts[0].0.display()
+            )))
+        }
+    };
+    Ok(format!(
+        "merged {} parts of `guider {command}` into {}\n{text}",
+        parts.len(),
+        out.display()
+    ))
+}
+
+/// The trials of every part, and the world's map from the first (every shard writes the same).
+fn merge_simulation(
+    parts: &[(std::path::PathBuf, ShardManifest)],
+    out: &Path,
+) -> Result<String, CliError> {
+    std::fs::create_dir_all(out).map_err(out_err(out))?;
+    for (p, m) in parts {
+        for u in &m.mine {
+            let from = p.join(u);
+            if !from.is_file() {
+                return Err(CliError::Usage(format!(
+                    "{}: trial {u} of shard {}/{} is missing",
+                    p.display(),
+                    m.shard,
+                    m.shards
+                )));
+            }
+            guider_eval::shard::link_or_copy(&from, &out.join(u))?;
+        }
+    }
+    let first = &parts[0].0;
+    for f in ["map.yaml", "map.png", "map.pgm"] {
+        if first.join(f).is_file() {
+            guider_eval::shard::link_or_copy(&first.join(f), &out.join(f))?;
+        }
+    }
+    Ok(format!("{} trials\n", parts[0].1.units.len()))
 }

@@ -27,8 +27,13 @@ use guider_core::Plan;
 use rayon::prelude::*;
 
 use crate::error::out_err;
-use crate::evaluate::{paired_values, summarise_against, trial_rows, TrialRow};
+use crate::evaluate::{
+    check_plan_hash, paired_values, parse_trial_fields, read_part_units, setting,
+    summarise_against, trial_fields, trial_rows, unit_name, write_part, PartUnit, Scoring,
+    TrialRow,
+};
 use crate::replay::{record_detections, replay_plan, score};
+use crate::shard::{Shard, ShardManifest};
 use crate::stats::{bootstrap_median_difference, BootstrapConfig};
 use crate::{ConfigSource, EvalError};
 use guider_bag::recording::{read_recording, InputSettings, Recording};
@@ -108,250 +113,454 @@ fn fresh(a: &Arm) -> Result<Plan, EvalError> {
 /// Runs the ablation; writes `out/ablation.csv`, `out/ablation.md`, `out/ablation.png` and
 /// `out/trials.csv` (every arm's per-trial metrics). Returns the Markdown table.
 pub fn ablate(source: &ConfigSource, args: &AblateArgs<'_>) -> Result<String, EvalError> {
-    let files = crate::evaluate::trial_files(args.trials)?;
-    let reg = source.registry;
-    // Every config is loaded (and so checked) before any work.
-    let mut arms = vec![arm(BASE.into(), guider_core::load_config(args.base, reg)?)?];
-    if args.variants.is_empty() {
-        return Err(EvalError::Usage(
-            "no variant file given: expected `guider ablate --base BASE.toml VARIANT.toml...`"
-                .into(),
-        ));
+    let a = Ablation::prepare(source, args.base, args.variants, args.trials)?;
+    std::fs::create_dir_all(args.out).map_err(out_err(args.out))?;
+    let all: Vec<usize> = (0..a.jobs.len()).collect();
+    let rows = a.run_jobs(&all, args.progress)?;
+    a.write(args.out, args.seed, rows)
+}
+
+/// `guider ablate --shard K/N`: the (config, trial) pairs of shard K ([`crate::shard`]; the
+/// pairs listed config by config, base first, each over the trials by name), their rows in
+/// `out/part.json` and the study's manifest in `out/shard.json`, for `guider merge`.
+pub fn ablate_shard(
+    source: &ConfigSource,
+    args: &AblateArgs<'_>,
+    shard: Shard,
+) -> Result<String, EvalError> {
+    let a = Ablation::prepare(source, args.base, args.variants, args.trials)?;
+    std::fs::create_dir_all(args.out).map_err(out_err(args.out))?;
+    let mut inputs = BTreeMap::new();
+    for f in &a.files {
+        inputs.insert(unit_name(f), crate::shard::file_hash(f)?);
     }
-    for v in args.variants {
-        for var in guider_core::load_variants(v, reg)? {
-            if arms.iter().any(|a| a.name == var.name) {
+    let mut configs = BTreeMap::new();
+    for arm in &a.arms {
+        configs.insert(arm.name.clone(), crate::shard::plan_hash(&fresh(arm)?));
+    }
+    let manifest = ShardManifest::new(
+        "ablate",
+        shard,
+        ablate_settings(args),
+        configs,
+        inputs,
+        a.unit_names(),
+    );
+    let mine = shard.select(a.jobs.len());
+    let rows = a.run_jobs(&mine, args.progress)?;
+    let names = a.unit_names();
+    let units: Vec<PartUnit> = mine
+        .iter()
+        .zip(rows)
+        .map(|(&j, (rows, unscored))| PartUnit {
+            unit: names[j].clone(),
+            // The method column is the arm's name, which may hold commas (a swept list): the
+            // part keeps GUIDER's name and the merge puts the arm's back from the unit.
+            rows: rows
+                .iter()
+                .map(|r| {
+                    let mut g = r.clone();
+                    g.method = "guider".into();
+                    trial_fields(&g)
+                })
+                .collect(),
+            unscored,
+        })
+        .collect();
+    write_part(args.out, &units)?;
+    crate::shard::write_manifest(args.out, &manifest)?;
+    Ok(format!(
+        "shard {shard}: {} of {} (config, trial) pairs; merge the {} parts with `guider merge`\n",
+        units.len(),
+        a.jobs.len(),
+        shard.n
+    ))
+}
+
+/// `guider merge` of `ablate` parts: the configs loaded again from the paths the parts name
+/// (and refused when their plans changed), every pair's rows from its part, then the files one
+/// `guider ablate` writes, byte for byte.
+pub fn merge_ablation(
+    source: &ConfigSource,
+    parts: &[(PathBuf, ShardManifest)],
+    out: &Path,
+) -> Result<String, EvalError> {
+    let m = &parts[0].1;
+    let base = PathBuf::from(setting(m, "base")?);
+    let variants: Vec<PathBuf> = setting(m, "variants")?
+        .split('\n')
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .collect();
+    let trials = PathBuf::from(setting(m, "trials")?);
+    let seed: u64 = setting(m, "seed")?
+        .parse()
+        .map_err(|_| EvalError::Usage("shard manifest: setting `seed` is not a number".into()))?;
+    let a = Ablation::prepare(source, &base, &variants, &trials)?;
+    for arm in &a.arms {
+        check_plan_hash(m, &arm.name, &fresh(arm)?)?;
+    }
+    if a.unit_names() != m.units {
+        return Err(EvalError::Usage(format!(
+            "{}: the trials or variants differ from the ones the shards ran",
+            trials.display()
+        )));
+    }
+    let by_unit = read_part_units(parts)?;
+    let names = a.unit_names();
+    let mut rows = Vec::with_capacity(a.jobs.len());
+    for (j, &(k, _)) in a.jobs.iter().enumerate() {
+        let u = &names[j];
+        let unit = by_unit
+            .get(u.as_str())
+            .ok_or_else(|| EvalError::Usage(format!("pair {u}: in no part's part.json")))?;
+        let mut r = unit
+            .rows
+            .iter()
+            .map(|r| parse_trial_fields(r))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| EvalError::Usage(format!("pair {u}: bad row in part.json: {e}")))?;
+        for row in &mut r {
+            row.method = a.arms[k].name.clone();
+        }
+        rows.push((r, unit.unscored.clone()));
+    }
+    std::fs::create_dir_all(out).map_err(out_err(out))?;
+    a.write(out, seed, rows)
+}
+
+/// The settings an `ablate` shard records: the base, the variants (one per line), the trials
+/// folder and the bootstrap seed, as given.
+fn ablate_settings(args: &AblateArgs<'_>) -> BTreeMap<String, String> {
+    let variants: Vec<String> = args
+        .variants
+        .iter()
+        .map(|v| v.display().to_string())
+        .collect();
+    [
+        ("base", args.base.display().to_string()),
+        ("variants", variants.join("\n")),
+        ("trials", args.trials.display().to_string()),
+        ("seed", args.seed.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// An ablation ready to run: its arms (the base first), trials, metrics reading, and which
+/// reads and perceptions the arms share.
+struct Ablation {
+    arms: Vec<Arm>,
+    files: Vec<PathBuf>,
+    cfg: crate::metrics::MetricsConfig,
+    /// Each distinct `[input]` and the first arm with it.
+    inputs: BTreeMap<String, usize>,
+    /// Each distinct perception signature and the first arm with it.
+    perceptions: BTreeMap<String, usize>,
+    /// Every (arm, trial) pair, arm by arm.
+    jobs: Vec<(usize, usize)>,
+}
+
+impl Ablation {
+    /// Loads (and so checks) every config before any work.
+    fn prepare(
+        source: &ConfigSource,
+        base: &Path,
+        variants: &[PathBuf],
+        trials: &Path,
+    ) -> Result<Self, EvalError> {
+        let files = crate::evaluate::trial_files(trials)?;
+        let reg = source.registry;
+        let mut arms = vec![arm(BASE.into(), guider_core::load_config(base, reg)?)?];
+        if variants.is_empty() {
+            return Err(EvalError::Usage(
+                "no variant file given: expected `guider ablate --base BASE.toml VARIANT.toml...`"
+                    .into(),
+            ));
+        }
+        for v in variants {
+            for var in guider_core::load_variants(v, reg)? {
+                if arms.iter().any(|a| a.name == var.name) {
+                    return Err(EvalError::Usage(format!(
+                        "{}: variant name `{}` is used twice (variants are named after their file's stem)",
+                        v.display(),
+                        var.name
+                    )));
+                }
+                arms.push(arm(var.name, var.plan)?);
+            }
+        }
+        // One reading of the metrics for every arm: the base's `[metrics]`.
+        let cfg = crate::metrics::MetricsConfig::from_plan(&fresh(&arms[0])?)?;
+        for a in &arms[1..] {
+            let plan = fresh(a)?;
+            if crate::metrics::MetricsConfig::from_plan(&plan)? != cfg {
                 return Err(EvalError::Usage(format!(
-                    "{}: variant name `{}` is used twice (variants are named after their file's stem)",
-                    v.display(),
-                    var.name
+                    "{}: key `metrics`: differs from the base's; every arm of an ablation is scored with the base config's [metrics]",
+                    plan.source.display()
                 )));
             }
-            arms.push(arm(var.name, var.plan)?);
         }
-    }
-    // One reading of the metrics for every arm: the base's `[metrics]`.
-    let cfg = crate::metrics::MetricsConfig::from_plan(&fresh(&arms[0])?)?;
-    for a in &arms[1..] {
-        let plan = fresh(a)?;
-        if crate::metrics::MetricsConfig::from_plan(&plan)? != cfg {
-            return Err(EvalError::Usage(format!(
-                "{}: key `metrics`: differs from the base's; every arm of an ablation is scored with the base config's [metrics]",
-                plan.source.display()
-            )));
+        let mut inputs = BTreeMap::new();
+        let mut perceptions = BTreeMap::new();
+        for (k, a) in arms.iter().enumerate() {
+            inputs.entry(a.input_key.clone()).or_insert(k);
+            if let Some(p) = &a.perception_key {
+                perceptions.entry(p.clone()).or_insert(k);
+            }
         }
-    }
-    std::fs::create_dir_all(args.out).map_err(out_err(args.out))?;
-
-    // 1. Read each trial once per distinct `[input]`.
-    let mut inputs: BTreeMap<&str, usize> = BTreeMap::new();
-    for (k, a) in arms.iter().enumerate() {
-        inputs.entry(a.input_key.as_str()).or_insert(k);
-    }
-    let reads: Vec<(usize, usize)> = inputs
-        .values()
-        .flat_map(|&k| (0..files.len()).map(move |t| (k, t)))
-        .collect();
-    // 2. Perception once per trial for each distinct perception.
-    let mut perceptions: BTreeMap<&str, usize> = BTreeMap::new();
-    for (k, a) in arms.iter().enumerate() {
-        if let Some(p) = &a.perception_key {
-            perceptions.entry(p.as_str()).or_insert(k);
-        }
-    }
-    let percepts: Vec<(usize, usize)> = perceptions
-        .values()
-        .flat_map(|&k| (0..files.len()).map(move |t| (k, t)))
-        .collect();
-    let jobs: Vec<(usize, usize)> = (0..arms.len())
-        .flat_map(|k| (0..files.len()).map(move |t| (k, t)))
-        .collect();
-    let bar = crate::progress::progress_bar(
-        reads.len() + percepts.len() + jobs.len(),
-        "ablate",
-        "(reads, perceptions, replays)",
-        args.progress,
-    );
-
-    let recordings: Vec<Arc<Recording>> = reads
-        .par_iter()
-        .map(|&(k, t)| {
-            let r = read_recording(&files[t], &arms[k].input)
-                .map(Arc::new)
-                .map_err(|e| EvalError::Usage(e.to_string()));
-            bar.inc(1);
-            r
-        })
-        .collect::<Result<_, _>>()?;
-    let recording_of = |k: usize, t: usize| -> &Arc<Recording> {
-        let r = inputs
-            .keys()
-            .position(|key| *key == arms[k].input_key)
-            .expect("every arm's input was read");
-        &recordings[r * files.len() + t]
-    };
-
-    let recorded: Vec<Vec<Detections>> = percepts
-        .par_iter()
-        .map(|&(k, t)| {
-            let plan = fresh(&arms[k])?;
-            let d = record_detections(recording_of(k, t), plan, &files[t]);
-            bar.inc(1);
-            d
-        })
-        .collect::<Result<_, _>>()?;
-    let recorded_of = |k: usize, t: usize| -> Option<&Vec<Detections>> {
-        let key = arms[k].perception_key.as_deref()?;
-        let p = perceptions.keys().position(|x| *x == key)?;
-        recorded.get(p * files.len() + t)
-    };
-
-    // 3. Every arm over every trial.
-    let rows: Vec<crate::evaluate::Scoring> = jobs
-        .par_iter()
-        .map(
-            |&(k, t)| -> Result<(Vec<TrialRow>, Vec<String>), EvalError> {
-                let mut plan = fresh(&arms[k])?;
-                if let (Some(det), Some(d)) = (plan.detections, recorded_of(k, t)) {
-                    plan.replace_with_recorded(det, d.clone())
-                        .map_err(EvalError::Run)?;
-                }
-                let r = replay_plan(recording_of(k, t), plan, &files[t])?;
-                let scene = r
-                    .recording
-                    .scene()
-                    .cloned()
-                    .unwrap_or(serde_json::Value::Null);
-                // GUIDER only, under the configured label switch.
-                let scored: Vec<_> = score(&r, &cfg)
-                    .into_iter()
-                    .filter(|s| s.method == "guider" && s.labels == cfg.label_switch)
-                    .collect();
-                bar.inc(1);
-                let mut rows = trial_rows(&files[t], &scene, &scored, &cfg);
-                for row in &mut rows {
-                    row.method = arms[k].name.clone();
-                }
-                let skipped = crate::evaluate::unscored(&files[t], &scored)
-                    .into_iter()
-                    .map(|u| format!("{}: {u}", arms[k].name))
-                    .collect();
-                Ok((rows, skipped))
-            },
-        )
-        .collect::<Result<_, _>>()?;
-    bar.finish_and_clear();
-
-    let mut per_arm: Vec<Vec<TrialRow>> = vec![Vec::new(); arms.len()];
-    let base_rows: Vec<&[TrialRow]> = jobs
-        .iter()
-        .zip(&rows)
-        .filter(|((k, _), _)| *k == 0)
-        .map(|(_, (r, _))| r.as_slice())
-        .collect();
-    crate::evaluate::distinct_trials(&files, &base_rows)?;
-    let mut skipped = Vec::new();
-    for (&(k, _), (r, u)) in jobs.iter().zip(rows) {
-        per_arm[k].extend(r);
-        skipped.extend(u);
-    }
-    for rows in &mut per_arm {
-        rows.sort_by(crate::evaluate::trial_order);
-    }
-
-    // 4. Per-trial rows of every arm.
-    let mut csv = format!("variant,{}\n", crate::evaluate::TRIALS_HEADER);
-    for rows in &per_arm {
-        for r in rows {
-            // The method column repeats GUIDER's name; the variant is the arm.
-            let mut g = r.clone();
-            g.method = "guider".into();
-            csv += &format!(
-                "{},{}\n",
-                csv_name(&r.method),
-                crate::evaluate::trial_fields(&g)
-            );
-        }
-    }
-    let f = args.out.join("trials.csv");
-    guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
-
-    // 5. Each variant against the base.
-    let boot = BootstrapConfig::default();
-    let mut table = Vec::new();
-    for (k, a) in arms.iter().enumerate().skip(1) {
-        let mut rows: Vec<TrialRow> = per_arm[k]
-            .iter()
-            .cloned()
-            .map(|mut r| {
-                r.method = "guider".into();
-                r
-            })
+        let jobs = (0..arms.len())
+            .flat_map(|k| (0..files.len()).map(move |t| (k, t)))
             .collect();
-        rows.extend(per_arm[0].iter().cloned().map(|mut r| {
-            r.method = BASE.into();
-            r
-        }));
-        for s in summarise_against(&rows, "guider", &cfg) {
-            let of = |m: &str| -> Vec<&TrialRow> {
-                rows.iter()
-                    .filter(|r| {
-                        r.phase == s.phase
-                            && r.method == m
-                            && (s.task == "pooled" || r.task == s.task)
+        Ok(Self {
+            arms,
+            files,
+            cfg,
+            inputs,
+            perceptions,
+            jobs,
+        })
+    }
+
+    /// Each job's unit name in a shard manifest: `arm|file`.
+    fn unit_names(&self) -> Vec<String> {
+        self.jobs
+            .iter()
+            .map(|&(k, t)| format!("{}|{}", self.arms[k].name, unit_name(&self.files[t])))
+            .collect()
+    }
+
+    /// Runs the jobs `which` (indices into `jobs`), trial by trial so that memory holds only
+    /// the trials being worked on (issue 18, item 2): each trial is read once per distinct
+    /// `[input]` its jobs need, perceived once per distinct perception, replayed under each of
+    /// its jobs' arms, and dropped. Returns each job's rows in the order of `which`.
+    fn run_jobs(&self, which: &[usize], progress: bool) -> Result<Vec<Scoring>, EvalError> {
+        let mut by_trial: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+        for &j in which {
+            by_trial.entry(self.jobs[j].1).or_default().push(j);
+        }
+        let groups: Vec<(usize, Vec<usize>)> = by_trial.into_iter().collect();
+        // What each trial needs: the arms whose recordings and perceptions it reads.
+        let needs = |js: &[usize]| -> (Vec<usize>, Vec<usize>) {
+            let mut percs: Vec<usize> = js
+                .iter()
+                .filter_map(|&j| {
+                    let k = self.jobs[j].0;
+                    self.arms[k]
+                        .perception_key
+                        .as_ref()
+                        .map(|p| self.perceptions[p])
+                })
+                .collect();
+            percs.sort_unstable();
+            percs.dedup();
+            let mut reads: Vec<usize> = js
+                .iter()
+                .map(|&j| self.jobs[j].0)
+                .chain(percs.iter().copied())
+                .map(|k| self.inputs[&self.arms[k].input_key])
+                .collect();
+            reads.sort_unstable();
+            reads.dedup();
+            (reads, percs)
+        };
+        let total: usize = groups
+            .iter()
+            .map(|(_, js)| {
+                let (r, p) = needs(js);
+                r.len() + p.len() + js.len()
+            })
+            .sum();
+        let bar = crate::progress::progress_bar(
+            total,
+            "ablate",
+            "(reads, perceptions, replays)",
+            progress,
+        );
+        let done: Vec<Vec<(usize, Scoring)>> = groups
+            .par_iter()
+            .map(|(t, js)| -> Result<Vec<(usize, Scoring)>, EvalError> {
+                let t = *t;
+                let (reads, percs) = needs(js);
+                let mut recordings: BTreeMap<&str, Arc<Recording>> = BTreeMap::new();
+                for k in reads {
+                    let a = &self.arms[k];
+                    let r = read_recording(&self.files[t], &a.input)
+                        .map_err(|e| EvalError::Usage(e.to_string()))?;
+                    recordings.insert(a.input_key.as_str(), Arc::new(r));
+                    bar.inc(1);
+                }
+                let recording_of = |k: usize| &recordings[self.arms[k].input_key.as_str()];
+                let mut recorded: BTreeMap<&str, Vec<Detections>> = BTreeMap::new();
+                for k in percs {
+                    let plan = fresh(&self.arms[k])?;
+                    let d = record_detections(recording_of(k), plan, &self.files[t])?;
+                    let key = self.arms[k].perception_key.as_deref().unwrap_or_default();
+                    recorded.insert(key, d);
+                    bar.inc(1);
+                }
+                js.par_iter()
+                    .map(|&j| -> Result<(usize, Scoring), EvalError> {
+                        let k = self.jobs[j].0;
+                        let mut plan = fresh(&self.arms[k])?;
+                        let det = self.arms[k]
+                            .perception_key
+                            .as_deref()
+                            .and_then(|p| recorded.get(p));
+                        if let (Some(i), Some(d)) = (plan.detections, det) {
+                            plan.replace_with_recorded(i, d.clone())
+                                .map_err(EvalError::Run)?;
+                        }
+                        let r = replay_plan(recording_of(k), plan, &self.files[t])?;
+                        let scene = r
+                            .recording
+                            .scene()
+                            .cloned()
+                            .unwrap_or(serde_json::Value::Null);
+                        // GUIDER only, under the configured label switch.
+                        let scored: Vec<_> = score(&r, &self.cfg)
+                            .into_iter()
+                            .filter(|s| s.method == "guider" && s.labels == self.cfg.label_switch)
+                            .collect();
+                        bar.inc(1);
+                        let mut rows = trial_rows(&self.files[t], &scene, &scored, &self.cfg);
+                        for row in &mut rows {
+                            row.method = self.arms[k].name.clone();
+                        }
+                        let skipped = crate::evaluate::unscored(&self.files[t], &scored)
+                            .into_iter()
+                            .map(|u| format!("{}: {u}", self.arms[k].name))
+                            .collect();
+                        Ok((j, (rows, skipped)))
                     })
                     .collect()
-            };
-            let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric, s.reading);
-            // The configured reading keeps the seed it had before readings were added.
-            let key = if s.is_configured(&cfg) {
-                format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric)
-            } else {
-                format!(
-                    "{}|{}|{}|{}|{}",
-                    a.name, s.task, s.phase, s.metric, s.reading
-                )
-            };
-            let seed = args.seed ^ guider_core::hash::fnv1a64(key.as_bytes());
-            let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();
-            table.push(AblationRow {
-                variant: a.name.clone(),
-                summary: s,
-                ci,
-            });
+            })
+            .collect::<Result<_, _>>()?;
+        bar.finish_and_clear();
+        let mut by_job: BTreeMap<usize, Scoring> = done.into_iter().flatten().collect();
+        Ok(which
+            .iter()
+            .map(|j| by_job.remove(j).expect("every job ran"))
+            .collect())
+    }
+
+    /// Writes the outputs from every job's rows (`rows[j]` of `jobs[j]`); returns the table.
+    fn write(&self, out: &Path, seed: u64, rows: Vec<Scoring>) -> Result<String, EvalError> {
+        let (arms, files, cfg) = (&self.arms, &self.files, &self.cfg);
+        let jobs = &self.jobs;
+        let mut per_arm: Vec<Vec<TrialRow>> = vec![Vec::new(); arms.len()];
+        let base_rows: Vec<&[TrialRow]> = jobs
+            .iter()
+            .zip(&rows)
+            .filter(|((k, _), _)| *k == 0)
+            .map(|(_, (r, _))| r.as_slice())
+            .collect();
+        crate::evaluate::distinct_trials(files, &base_rows)?;
+        let mut skipped = Vec::new();
+        for (&(k, _), (r, u)) in jobs.iter().zip(rows) {
+            per_arm[k].extend(r);
+            skipped.extend(u);
         }
-    }
-    let mut csv = format!("variant,{},ci_lo,ci_hi\n", crate::evaluate::SUMMARY_HEADER);
-    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-    for r in &table {
-        csv += &format!(
-            "{},{},{},{}\n",
-            csv_name(&r.variant),
-            crate::evaluate::summary_fields(&r.summary),
-            opt(r.ci.map(|c| c.lower)),
-            opt(r.ci.map(|c| c.upper)),
+        for rows in &mut per_arm {
+            rows.sort_by(crate::evaluate::trial_order);
+        }
+
+        // Per-trial rows of every arm.
+        let mut csv = format!("variant,{}\n", crate::evaluate::TRIALS_HEADER);
+        for rows in &per_arm {
+            for r in rows {
+                // The method column repeats GUIDER's name; the variant is the arm.
+                let mut g = r.clone();
+                g.method = "guider".into();
+                csv += &format!(
+                    "{},{}\n",
+                    csv_name(&r.method),
+                    crate::evaluate::trial_fields(&g)
+                );
+            }
+        }
+        let f = out.join("trials.csv");
+        guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
+
+        // Each variant against the base.
+        let boot = BootstrapConfig::default();
+        let mut table = Vec::new();
+        for (k, a) in arms.iter().enumerate().skip(1) {
+            let mut rows: Vec<TrialRow> = per_arm[k]
+                .iter()
+                .cloned()
+                .map(|mut r| {
+                    r.method = "guider".into();
+                    r
+                })
+                .collect();
+            rows.extend(per_arm[0].iter().cloned().map(|mut r| {
+                r.method = BASE.into();
+                r
+            }));
+            for s in summarise_against(&rows, "guider", cfg) {
+                let of = |m: &str| -> Vec<&TrialRow> {
+                    rows.iter()
+                        .filter(|r| {
+                            r.phase == s.phase
+                                && r.method == m
+                                && (s.task == "pooled" || r.task == s.task)
+                        })
+                        .collect()
+                };
+                let (xa, xb) = paired_values(&of("guider"), &of(BASE), s.metric, s.reading);
+                // The configured reading keeps the seed it had before readings were added.
+                let key = if s.is_configured(cfg) {
+                    format!("{}|{}|{}|{}", a.name, s.task, s.phase, s.metric)
+                } else {
+                    format!(
+                        "{}|{}|{}|{}|{}",
+                        a.name, s.task, s.phase, s.metric, s.reading
+                    )
+                };
+                let seed = seed ^ guider_core::hash::fnv1a64(key.as_bytes());
+                let ci = bootstrap_median_difference(&xa, &xb, &boot, seed).ok();
+                table.push(AblationRow {
+                    variant: a.name.clone(),
+                    summary: s,
+                    ci,
+                });
+            }
+        }
+        let mut csv = format!("variant,{},ci_lo,ci_hi\n", crate::evaluate::SUMMARY_HEADER);
+        let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+        for r in &table {
+            csv += &format!(
+                "{},{},{},{}\n",
+                csv_name(&r.variant),
+                crate::evaluate::summary_fields(&r.summary),
+                opt(r.ci.map(|c| c.lower)),
+                opt(r.ci.map(|c| c.upper)),
+            );
+        }
+        let f = out.join("ablation.csv");
+        guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
+        let names: Vec<String> = arms.iter().skip(1).map(|a| a.name.clone()).collect();
+        let mut md = ablation_md(&table, &names, &per_arm, files.len());
+        md += &format!(
+            "Work shared: each trial read {} time(s); perception run once per trial for each of {} distinct perception(s) over {} configs.\n",
+            self.inputs.len(),
+            self.perceptions.len(),
+            arms.len()
         );
+        md += &crate::evaluate::report_unscored(&skipped);
+        let f = out.join("ablation.md");
+        guider_bag::atomic::write(&f, &md).map_err(out_err(&f))?;
+        #[cfg(feature = "plot")]
+        {
+            let bars = plot_bars(&table, &names);
+            let f = out.join("ablation.png");
+            crate::plot::ablation_png(&f, &names, &bars)
+                .map_err(|e| EvalError::Run(e.to_string()))?;
+        }
+        Ok(md)
     }
-    let f = args.out.join("ablation.csv");
-    guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
-    let names: Vec<String> = arms.iter().skip(1).map(|a| a.name.clone()).collect();
-    let mut md = ablation_md(&table, &names, &per_arm, files.len());
-    md += &format!(
-        "Work shared: each trial read {} time(s); perception run once per trial for each of {} distinct perception(s) over {} configs.\n",
-        inputs.len(),
-        perceptions.len(),
-        arms.len()
-    );
-    md += &crate::evaluate::report_unscored(&skipped);
-    let f = args.out.join("ablation.md");
-    guider_bag::atomic::write(&f, &md).map_err(out_err(&f))?;
-    #[cfg(feature = "plot")]
-    {
-        let bars = plot_bars(&table, &names);
-        let f = args.out.join("ablation.png");
-        crate::plot::ablation_png(&f, &names, &bars).map_err(|e| EvalError::Run(e.to_string()))?;
-    }
-    Ok(md)
 }
 
 /// A variant name as one CSV field (sweeps of lists hold commas).

@@ -9,9 +9,12 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
+use std::collections::BTreeMap;
+
 use crate::error::out_err;
 use crate::metrics::{LabelSwitch, MetricsConfig, PhaseScores, RtcpReading, StabilityStart};
 use crate::replay::{score, write_outputs, Scored};
+use crate::shard::{Shard, ShardManifest};
 use crate::{ConfigSource, EvalError};
 
 /// One row of `trials.csv`: one method's scores on one phase of one trial, under one label
@@ -230,11 +233,219 @@ pub fn evaluate(
     // Fail on a bad config before any work.
     let plan = source.load(config)?;
     let cfg = MetricsConfig::from_plan(&plan)?;
+    let all: Vec<usize> = (0..files.len()).collect();
+    let results = score_trials(source, &files, &all, config, &cfg, out, progress)?;
+    write_evaluation(&files, results, &cfg, out)
+}
+
+/// `guider evaluate --shard K/N`: the trials of shard K (every N-th file by name, from the
+/// K-th: [`crate::shard`]) replayed and scored into `out/trials/<name>/`, their rows in
+/// `out/part.json` and the study's manifest in `out/shard.json`, for `guider merge`.
+pub fn evaluate_shard(
+    source: &ConfigSource,
+    trials: &Path,
+    config: Option<&Path>,
+    out: &Path,
+    progress: bool,
+    shard: Shard,
+) -> Result<String, EvalError> {
+    let files = trial_files(trials)?;
+    let plan = source.load(config)?;
+    let cfg = MetricsConfig::from_plan(&plan)?;
+    let mut inputs = BTreeMap::new();
+    for f in &files {
+        inputs.insert(unit_name(f), crate::shard::file_hash(f)?);
+    }
+    let manifest = ShardManifest::new(
+        "evaluate",
+        shard,
+        evaluate_settings(trials, config),
+        [("config".to_string(), crate::shard::plan_hash(&plan))].into(),
+        inputs,
+        files.iter().map(|f| unit_name(f)).collect(),
+    );
+    let mine = shard.select(files.len());
+    let results = score_trials(source, &files, &mine, config, &cfg, out, progress)?;
+    let units: Vec<PartUnit> = mine
+        .iter()
+        .zip(results)
+        .map(|(&i, (rows, unscored))| PartUnit {
+            unit: unit_name(&files[i]),
+            rows: rows.iter().map(trial_fields).collect(),
+            unscored,
+        })
+        .collect();
+    write_part(out, &units)?;
+    crate::shard::write_manifest(out, &manifest)?;
+    Ok(format!(
+        "shard {shard}: {} of {} trials; merge the {} parts with `guider merge`\n",
+        units.len(),
+        files.len(),
+        shard.n
+    ))
+}
+
+/// `guider merge` of `evaluate` parts: every trial's rows from its part, in file order, then
+/// the files one `guider evaluate` writes, byte for byte: `trials.csv`, `summary.csv`,
+/// `table.md` and the parts' `trials/<name>/` folders.
+pub fn merge_evaluation(
+    source: &ConfigSource,
+    parts: &[(PathBuf, ShardManifest)],
+    out: &Path,
+) -> Result<String, EvalError> {
+    let m = &parts[0].1;
+    let trials = PathBuf::from(setting(m, "trials")?);
+    let config = match setting(m, "config")? {
+        "built-in" => None,
+        p => Some(PathBuf::from(p)),
+    };
+    let plan = source.load(config.as_deref())?;
+    check_plan_hash(m, "config", &plan)?;
+    let cfg = MetricsConfig::from_plan(&plan)?;
+    let by_unit = read_part_units(parts)?;
+    let files: Vec<PathBuf> = m.units.iter().map(|u| trials.join(u)).collect();
+    let mut results = Vec::with_capacity(files.len());
+    for u in &m.units {
+        let unit = by_unit
+            .get(u.as_str())
+            .ok_or_else(|| EvalError::Usage(format!("trial {u}: in no part's part.json")))?;
+        let rows = unit
+            .rows
+            .iter()
+            .map(|r| parse_trial_fields(r))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| EvalError::Usage(format!("trial {u}: bad row in part.json: {e}")))?;
+        results.push((rows, unit.unscored.clone()));
+    }
+    for (p, _) in parts {
+        let from = p.join("trials");
+        for f in crate::shard::files_under(&from)? {
+            crate::shard::link_or_copy(&from.join(&f), &out.join("trials").join(&f))?;
+        }
+    }
+    write_evaluation(&files, results, &cfg, out)
+}
+
+/// The settings an `evaluate` shard records: the trials folder and the config, as given.
+fn evaluate_settings(trials: &Path, config: Option<&Path>) -> BTreeMap<String, String> {
+    [
+        ("trials".to_string(), trials.display().to_string()),
+        (
+            "config".to_string(),
+            config.map_or("built-in".to_string(), |c| c.display().to_string()),
+        ),
+    ]
+    .into()
+}
+
+/// A setting of a shard manifest.
+pub(crate) fn setting<'a>(m: &'a ShardManifest, key: &str) -> Result<&'a str, EvalError> {
+    m.settings
+        .get(key)
+        .map(String::as_str)
+        .ok_or_else(|| EvalError::Usage(format!("shard manifest: no setting `{key}`")))
+}
+
+/// Refuses a merge whose config changed since the shards ran.
+pub(crate) fn check_plan_hash(
+    m: &ShardManifest,
+    name: &str,
+    plan: &guider_core::Plan,
+) -> Result<(), EvalError> {
+    let now = crate::shard::plan_hash(plan);
+    match m.configs.get(name) {
+        Some(h) if *h == now => Ok(()),
+        Some(h) => Err(EvalError::Usage(format!(
+            "{}: config `{name}` changed since the shards ran (plan hash {now}, the parts' {h}); run the shards again",
+            plan.source.display()
+        ))),
+        None => Err(EvalError::Usage(format!(
+            "shard manifest: no hash of config `{name}`"
+        ))),
+    }
+}
+
+/// A unit's name in a manifest: its file name.
+pub(crate) fn unit_name(f: &Path) -> String {
+    f.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// One unit's results in a part's `part.json`: its rows as `trials.csv` writes them (the
+/// fields round-trip exactly: Rust prints the shortest text that parses back to the same
+/// `f64`) and what of it could not be scored.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartUnit {
+    /// The unit's name (a trial file, or `variant|file` for an ablation).
+    pub unit: String,
+    /// Its rows, as [`trial_fields`] writes them.
+    pub rows: Vec<String>,
+    /// Its unscorable phases ([`unscored`]).
+    pub unscored: Vec<String>,
+}
+
+/// The name of a part's results file.
+pub const PART_FILE: &str = "part.json";
+
+/// Writes a part's units.
+pub(crate) fn write_part(out: &Path, units: &[PartUnit]) -> Result<(), EvalError> {
+    let f = out.join(PART_FILE);
+    let mut text = serde_json::to_string_pretty(units).expect("part units serialise");
+    text.push('\n');
+    guider_bag::atomic::write(&f, text).map_err(out_err(&f))
+}
+
+/// Every unit of every part, by name; a unit in two parts is an error.
+pub(crate) fn read_part_units(
+    parts: &[(PathBuf, ShardManifest)],
+) -> Result<BTreeMap<String, PartUnit>, EvalError> {
+    let mut by_unit = BTreeMap::new();
+    for (p, m) in parts {
+        let f = p.join(PART_FILE);
+        let text = std::fs::read_to_string(&f)
+            .map_err(|e| EvalError::Usage(format!("{}: cannot read: {e}", f.display())))?;
+        let units: Vec<PartUnit> = serde_json::from_str(&text)
+            .map_err(|e| EvalError::Usage(format!("{}: bad part: {e}", f.display())))?;
+        let listed: Vec<&String> = units.iter().map(|u| &u.unit).collect();
+        if listed != m.mine.iter().collect::<Vec<_>>() {
+            return Err(EvalError::Usage(format!(
+                "{}: holds other units than its shard.json lists",
+                f.display()
+            )));
+        }
+        for u in units {
+            if by_unit.contains_key(&u.unit) {
+                return Err(EvalError::Usage(format!(
+                    "{}: unit {} is in two parts",
+                    f.display(),
+                    u.unit
+                )));
+            }
+            by_unit.insert(u.unit.clone(), u);
+        }
+    }
+    Ok(by_unit)
+}
+
+/// Replays and scores `files[i]` for each `i` of `which` (in parallel), writing each trial's
+/// replay outputs into `out/trials/<name>/`; the results in the order of `which`.
+fn score_trials(
+    source: &ConfigSource,
+    files: &[PathBuf],
+    which: &[usize],
+    config: Option<&Path>,
+    cfg: &MetricsConfig,
+    out: &Path,
+    progress: bool,
+) -> Result<Vec<Scoring>, EvalError> {
     std::fs::create_dir_all(out.join("trials")).map_err(out_err(out))?;
-    let bar = crate::progress::progress_bar(files.len(), "evaluate", "trials", progress);
-    let results: Vec<Result<Scoring, EvalError>> = files
+    let bar = crate::progress::progress_bar(which.len(), "evaluate", "trials", progress);
+    let results: Vec<Result<Scoring, EvalError>> = which
         .par_iter()
-        .map(|f| {
+        .map(|&i| {
+            let f = &files[i];
             let plan = source.load(config)?;
             let rec = crate::replay::read_trial(f, &plan)?;
             // `evaluate` scores against the ground truth; without it every phase is unscorable
@@ -253,22 +464,31 @@ pub fn evaluate(
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            write_outputs(&r, &out.join("trials").join(&stem), &cfg)?;
-            let scored = score(&r, &cfg);
+            write_outputs(&r, &out.join("trials").join(&stem), cfg)?;
+            let scored = score(&r, cfg);
             let scene = r
                 .recording
                 .scene()
                 .cloned()
                 .unwrap_or(serde_json::Value::Null);
             bar.inc(1);
-            Ok((trial_rows(f, &scene, &scored, &cfg), unscored(f, &scored)))
+            Ok((trial_rows(f, &scene, &scored, cfg), unscored(f, &scored)))
         })
         .collect();
     bar.finish_and_clear();
-    let results: Vec<(Vec<TrialRow>, Vec<String>)> =
-        results.into_iter().collect::<Result<_, _>>()?;
+    results.into_iter().collect()
+}
+
+/// Writes `out/trials.csv`, `out/summary.csv` and `out/table.md` from every trial's results
+/// (`results[i]` of `files[i]`); returns the table.
+pub fn write_evaluation(
+    files: &[PathBuf],
+    results: Vec<Scoring>,
+    cfg: &MetricsConfig,
+    out: &Path,
+) -> Result<String, EvalError> {
     let per_file: Vec<&[TrialRow]> = results.iter().map(|(r, _)| r.as_slice()).collect();
-    distinct_trials(&files, &per_file)?;
+    distinct_trials(files, &per_file)?;
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
     for (r, u) in results {
@@ -282,17 +502,64 @@ pub fn evaluate(
     }
     let f = out.join("trials.csv");
     guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
-    let summary = summarise(&rows, &cfg);
+    let summary = summarise(&rows, cfg);
     let mut csv = format!("{SUMMARY_HEADER}\n");
     for s in &summary {
         csv += &format!("{}\n", summary_fields(s));
     }
     let f = out.join("summary.csv");
     guider_bag::atomic::write(&f, csv).map_err(out_err(&f))?;
-    let table = table_md(&summary, &rows, &cfg) + &report_unscored(&skipped);
+    let table = table_md(&summary, &rows, cfg) + &report_unscored(&skipped);
     let f = out.join("table.md");
     guider_bag::atomic::write(&f, &table).map_err(out_err(&f))?;
     Ok(table)
+}
+
+/// Parses a `trials.csv` row ([`trial_fields`]) back into its [`TrialRow`].
+///
+/// # Errors
+/// The field that does not parse.
+pub fn parse_trial_fields(line: &str) -> Result<TrialRow, String> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 13 {
+        return Err(format!("{} fields; expected 13 ({TRIALS_HEADER})", f.len()));
+    }
+    let num = |i: usize| -> Result<f64, String> {
+        f[i].parse()
+            .map_err(|_| format!("field {}: {:?} is not a number", i + 1, f[i]))
+    };
+    let flag = |i: usize| -> Result<bool, String> {
+        f[i].parse()
+            .map_err(|_| format!("field {}: {:?} is not true or false", i + 1, f[i]))
+    };
+    let phase = match f[2] {
+        "navigation" => "navigation",
+        "manipulation" => "manipulation",
+        p => return Err(format!("phase {p:?}")),
+    };
+    let labels = LabelSwitch::ALL
+        .iter()
+        .map(|l| l.name())
+        .find(|n| *n == f[4])
+        .ok_or_else(|| format!("labels {:?}", f[4]))?;
+    Ok(TrialRow {
+        participant: f[0].to_string(),
+        task: f[1].to_string(),
+        phase,
+        method: f[3].to_string(),
+        labels,
+        rtcp_s: num(5)?,
+        stability_pct: num(6)?,
+        correct_at_end: flag(7)?,
+        scores: PhaseScores {
+            rtcp_first_hold_s: num(8)?,
+            rtcp_until_end_s: num(9)?,
+            stability_first_correct_pct: num(10)?,
+            stability_first_final_target_pct: num(11)?,
+            correct_at_end: flag(7)?,
+            tied_pct: num(12)?,
+        },
+    })
 }
 
 /// The header of `summary.csv`.

@@ -27,6 +27,7 @@ pub mod perception_bench;
 pub mod plot;
 pub mod progress;
 pub mod replay;
+pub mod shard;
 pub mod source;
 pub mod stats;
 

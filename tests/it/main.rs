@@ -32,6 +32,8 @@ mod recording;
 mod registry;
 mod reliability;
 mod scheduler;
+mod shards;
+mod slurm;
 mod stepping;
 mod suction;
 mod u2net_real;
