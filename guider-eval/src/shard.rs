@@ -304,7 +304,7 @@ pub fn read_parts(parts: &[PathBuf]) -> Result<Vec<(PathBuf, ShardManifest)>, Ev
 }
 
 /// Puts `from` at `to`: a hard link when the file system allows it (parts and the merge on
-/// one disk), else a copy.
+/// one disk), else a copy written as `to.partial` and renamed into place.
 ///
 /// # Errors
 /// Neither works.
@@ -316,7 +316,14 @@ pub fn link_or_copy(from: &Path, to: &Path) -> Result<(), EvalError> {
     if std::fs::hard_link(from, to).is_ok() {
         return Ok(());
     }
-    std::fs::copy(from, to).map(|_| ()).map_err(out_err(to))
+    // A copy goes through a partial file renamed into place, like every output (a full disk
+    // leaves no truncated file that looks complete).
+    let mut src = std::fs::File::open(from).map_err(|e| {
+        EvalError::Usage(format!("{}: cannot read part file: {e}", from.display()))
+    })?;
+    let mut dst = guider_bag::atomic::AtomicFile::create(to).map_err(out_err(to))?;
+    std::io::copy(&mut src, &mut dst).map_err(out_err(to))?;
+    dst.commit().map_err(out_err(to))
 }
 
 /// Every file under `dir` (relative, sorted), for copying a part's per-trial folders.

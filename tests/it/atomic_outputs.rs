@@ -197,8 +197,43 @@ fn every_command_on_a_full_disk_leaves_only_complete_files() {
     let trials = f.dir.join("trials");
     let scene = f.dir.join("bench/scenes/s0000");
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    // A part of a sharded evaluate (one shard of one), for `merge`.
+    let part = d.path().join("part");
+    let o = Command::new(g)
+        .args(["--quiet", "evaluate"])
+        .arg(&trials)
+        .args(["--shard", "1/1", "--out"])
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let root = crate::root();
     let commands: Vec<(&str, Vec<String>)> = vec![
         ("demo", vec!["demo".into()]),
+        (
+            "perception-bench",
+            vec!["perception-bench".into(), "--scenes".into(), "1".into()],
+        ),
+        (
+            "ablate",
+            vec![
+                "ablate".into(),
+                "--base".into(),
+                s(&root.join("configs/guider.toml")),
+                s(&root.join("configs/ablations/no-synergy.toml")),
+                "--trials".into(),
+                s(&trials),
+            ],
+        ),
+        ("merge", vec!["merge".into(), s(&part)]),
+        (
+            "scan",
+            vec!["scan".into(), "--views".into(), s(&f.dir.join("views"))],
+        ),
+        (
+            "study",
+            vec!["study".into(), "--participants".into(), "1".into()],
+        ),
         (
             "nav",
             vec![
@@ -245,9 +280,11 @@ size="$1"; shift
 mount -t tmpfs -o size="$size" guider-full "$DISK" || exit 99
 "$G" --quiet "$@" --out "$DISK/out" 2> "$LOG"
 echo "rc=$?"
-if [ -e "$DISK/out" ]; then
-  (cd "$DISK/out" && find . -type f | sort | while read -r f; do echo "file $f $(md5sum < "$f" | cut -c1-32)"; done)
-  grep -q '"complete": false' "$DISK/out/guider-run.json" 2>/dev/null && echo "marked-incomplete"
+if [ -f "$DISK/out" ]; then
+  echo "file ./ $(md5sum < "$DISK/out" | cut -c1-32) $(wc -l < "$DISK/out")"
+elif [ -e "$DISK/out" ]; then
+  (cd "$DISK/out" && find . -type f | sort | while read -r f; do echo "file $f $(md5sum < "$f" | cut -c1-32) $(wc -l < "$f")"; done)
+  find "$DISK/out" -name guider-run.json -exec grep -l '"complete": false' {} + 2>/dev/null | grep -q . && echo "marked-incomplete"
 fi
 exit 0
 "#;
@@ -303,28 +340,50 @@ exit 0
             }
             let mut files = 0;
             for line in out.lines().filter_map(|l| l.strip_prefix("file ./")) {
-                let (file, sum) = line.rsplit_once(' ').unwrap();
+                let mut w = line.rsplitn(3, ' ');
+                let (lines, sum, file) = (w.next().unwrap(), w.next().unwrap(), w.next().unwrap());
                 assert!(
                     !file.ends_with(".partial"),
                     "{name} {size}: {file} left: {out}"
                 );
-                if file == "guider-run.json" {
+                // The manifests (study writes one per folder) say what finished; the files
+                // beside them are what is checked.
+                if file == "guider-run.json" || file.ends_with("/guider-run.json") {
                     continue;
                 }
                 files += 1;
-                let want = Command::new("sh")
-                    .arg("-c")
-                    .arg(format!(
-                        "md5sum < '{}' | cut -c1-32",
-                        full.join(file).display()
-                    ))
-                    .output()
-                    .unwrap();
-                assert_eq!(
-                    sum,
-                    String::from_utf8_lossy(&want.stdout).trim(),
-                    "{name} {size}: {file} differs from the complete run's"
-                );
+                // A command that writes one file (scan): `file` is empty.
+                let complete = if file.is_empty() {
+                    full.clone()
+                } else {
+                    full.join(file)
+                };
+                let of_complete = |what: &str| {
+                    let o = Command::new("sh")
+                        .arg("-c")
+                        .arg(what.replace("FILE", &format!("'{}'", complete.display())))
+                        .output()
+                        .unwrap();
+                    String::from_utf8_lossy(&o.stdout).trim().to_string()
+                };
+                // perception-bench's timings (timings.csv, and the stage-time table of
+                // summary.md) are measurements, other on every run: there, a file is
+                // complete when it has the complete run's lines.
+                let timed = *name == "perception-bench"
+                    && (file.ends_with("timings.csv") || file.ends_with("summary.md"));
+                if timed {
+                    assert_eq!(
+                        lines,
+                        of_complete("wc -l < FILE"),
+                        "{name} {size}: {file} has other lines than the complete run's"
+                    );
+                } else {
+                    assert_eq!(
+                        sum,
+                        of_complete("md5sum < FILE | cut -c1-32"),
+                        "{name} {size}: {file} differs from the complete run's"
+                    );
+                }
             }
             if failed && files > 0 {
                 assert!(out.contains("marked-incomplete"), "{name} {size}: {out}");

@@ -4,8 +4,10 @@
 //! small ablation (2 variants × 5 trials) as 4 shards through the generated `submit.sh`; the
 //! merge job's files equal a single-process run byte for byte.
 //!
-//! Needs root (the cluster's SlurmUser) and the two packages; `.ci/run` installs them. Without
-//! them the test fails with how to install them, unless `GUIDER_SKIP_SLURM=1`.
+//! Needs root (the cluster's SlurmUser) and the two packages; `.ci/run` installs them and sets
+//! `GUIDER_REQUIRE_SLURM=1`, which makes a machine without them, or a cluster that does not
+//! start, a failure. Elsewhere the test skips with the reason printed. It never passes without
+//! Slurm having run the jobs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -104,11 +106,12 @@ fn job_fields(c: &Cluster, id: &str) -> std::collections::BTreeMap<String, Strin
 #[test]
 fn a_sharded_ablation_on_a_local_slurm_cluster_merges_to_the_single_process_bytes() {
     if let Err(why) = available() {
-        assert_eq!(
-            std::env::var("GUIDER_SKIP_SLURM").as_deref(),
+        assert_ne!(
+            std::env::var("GUIDER_REQUIRE_SLURM").as_deref(),
             Ok("1"),
-            "{why} (or set GUIDER_SKIP_SLURM=1)"
+            "GUIDER_REQUIRE_SLURM=1 and no Slurm: {why}"
         );
+        eprintln!("skipped: {why} (GUIDER_REQUIRE_SLURM=1 makes this a failure)");
         return;
     }
     // munged needs every folder above its socket world-executable, and the socket path short.
@@ -197,11 +200,18 @@ fn a_sharded_ablation_on_a_local_slurm_cluster_merges_to_the_single_process_byte
         if !o.status.success() || o.stdout.iter().all(|b| b.is_ascii_whitespace()) {
             break;
         }
-        assert!(
-            Instant::now() < deadline,
-            "the jobs did not finish in 15 minutes:\n{}",
-            String::from_utf8_lossy(&o.stdout)
-        );
+        if Instant::now() >= deadline {
+            let show = cluster
+                .client("scontrol")
+                .args(["show", "job"])
+                .output()
+                .unwrap();
+            panic!(
+                "the jobs did not finish in 15 minutes:\n{}\nscontrol show job:\n{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&show.stdout)
+            );
+        }
         std::thread::sleep(Duration::from_millis(500));
     }
     let log = |f: &str| std::fs::read_to_string(p("jobs/logs").join(f)).unwrap_or_default();
