@@ -50,15 +50,15 @@ pub struct Sharded {
     pub units: usize,
 }
 
-/// Seconds of one unit on one core of the reference machine (docs/cluster.md, "Sizing"):
-/// simulating one trial, evaluating one trial (GUIDER and the baselines), replaying one
-/// (config, trial) pair of an ablation (perception included, as a config that perceives pays
-/// it once per trial).
+/// Seconds of one unit on one core of the reference machine, release build (docs/cluster.md,
+/// "Sizing"; docs/performance.md): simulating one study trial (T1–T5 on average), evaluating
+/// one (GUIDER, its readouts and the baselines), replaying one (config, trial) pair of an
+/// ablation (a perceiving config pays its perception once per trial, shared).
 pub fn seconds_per_unit(command: &str) -> f64 {
     match command {
-        "simulate" => 4.0,
-        "evaluate" => 6.0,
-        _ => 4.0,
+        "simulate" => 1.0,
+        "evaluate" => 3.0,
+        _ => 0.3,
     }
 }
 
@@ -214,12 +214,12 @@ mod tests {
 
     #[test]
     fn the_default_time_is_four_times_the_measured_cost_and_at_least_ten_minutes() {
-        // 25 trials over 4 shards: 7 per shard × 6 s × 4 / 2 CPUs = 84 s → the 10-minute floor.
+        // 25 trials over 4 shards: 7 per shard × 3 s × 4 / 2 CPUs = 42 s → the 10-minute floor.
         assert_eq!(default_time("evaluate", 25, 4, 2), "0-00:10:00");
-        // 2500 pairs over 10 shards: 250 × 4 s × 4 / 1 CPU = 4000 s.
-        assert_eq!(default_time("ablate", 2500, 10, 1), "0-01:06:40");
-        // A day and more.
-        assert_eq!(default_time("simulate", 100_000, 1, 1), "18-12:26:40");
+        // 10⁵ pairs over 10 shards: 10⁴ × 0.3 s × 4 / 1 CPU = 12 000 s.
+        assert_eq!(default_time("ablate", 100_000, 10, 1), "0-03:20:00");
+        // Days: 10⁶ trials in one task, 4·10⁶ s.
+        assert_eq!(default_time("simulate", 1_000_000, 1, 1), "46-07:06:40");
     }
 
     #[test]
