@@ -318,9 +318,8 @@ pub fn link_or_copy(from: &Path, to: &Path) -> Result<(), EvalError> {
     }
     // A copy goes through a partial file renamed into place, like every output (a full disk
     // leaves no truncated file that looks complete).
-    let mut src = std::fs::File::open(from).map_err(|e| {
-        EvalError::Usage(format!("{}: cannot read part file: {e}", from.display()))
-    })?;
+    let mut src = std::fs::File::open(from)
+        .map_err(|e| EvalError::Usage(format!("{}: cannot read part file: {e}", from.display())))?;
     let mut dst = guider_bag::atomic::AtomicFile::create(to).map_err(out_err(to))?;
     std::io::copy(&mut src, &mut dst).map_err(out_err(to))?;
     dst.commit().map_err(out_err(to))
