@@ -230,14 +230,16 @@ enum Command {
         out: PathBuf,
     },
     /// Write Slurm scripts for a sharded run: a job array (one shard per task), a merge job that
-    /// waits for it, and submit.sh that submits both (docs/cluster.md).
+    /// waits for it, and submit.sh that submits both (docs/cluster.md). Its own options may
+    /// also come after the command (`slurm-script ablate ... --shards 4 --scripts DIR`).
     SlurmScript {
-        /// Number of shards (array tasks).
+        /// Number of shards (array tasks); required.
         #[arg(long)]
-        shards: u32,
-        /// Folder for the scripts (array.sbatch, merge.sbatch, submit.sh, logs/).
+        shards: Option<u32>,
+        /// Folder for the scripts (array.sbatch, merge.sbatch, submit.sh), the parts (parts/K)
+        /// and the logs (logs/); required.
         #[arg(long)]
-        scripts: PathBuf,
+        scripts: Option<PathBuf>,
         /// Slurm partition (default: the cluster's default partition).
         #[arg(long)]
         partition: Option<String>,
@@ -245,9 +247,9 @@ enum Command {
         /// docs/cluster.md).
         #[arg(long)]
         time: Option<String>,
-        /// CPUs per array task.
-        #[arg(long, default_value_t = 2)]
-        cpus: u32,
+        /// CPUs per array task (default 2).
+        #[arg(long)]
+        cpus: Option<u32>,
         /// Memory per array task, as Slurm takes it (default: from the measured peak, docs/cluster.md).
         #[arg(long)]
         mem: Option<String>,
@@ -341,9 +343,90 @@ enum Command {
 pub fn main() -> ExitCode {
     crate::link_plugins();
     match Cli::try_parse() {
-        Ok(cli) => ExitCode::from(run(cli)),
+        Ok(cli) => ExitCode::from(hoisted_run(cli)),
         Err(e) => ExitCode::from(clap_error(&e)),
     }
+}
+
+/// [`run`] after [`hoist_slurm_options`]; its error is one line, exit code 2.
+fn hoisted_run(cli: Cli) -> u8 {
+    match hoist_slurm_options(cli) {
+        Ok(cli) => run(cli),
+        Err(m) => {
+            eprintln!("error: {m} (see `guider slurm-script --help`)");
+            2
+        }
+    }
+}
+
+/// `slurm-script`'s own options written after the command it shards (`slurm-script ablate
+/// ... --shards 4`, as docs/cluster.md allows) are moved out of the command's words; none of
+/// them is an option of simulate, evaluate or ablate. Then `--shards` and `--scripts` must be
+/// there, each once.
+fn hoist_slurm_options(mut cli: Cli) -> Result<Cli, String> {
+    let Command::SlurmScript {
+        shards,
+        scripts,
+        partition,
+        time,
+        cpus,
+        mem,
+        command,
+    } = &mut cli.command
+    else {
+        return Ok(cli);
+    };
+    let mut kept = Vec::with_capacity(command.len());
+    let mut words = std::mem::take(command).into_iter();
+    if let Some(first) = words.next() {
+        kept.push(first);
+    }
+    while let Some(w) = words.next() {
+        let (name, inline) = match w.split_once('=') {
+            Some((n, v)) if n.starts_with("--") => (n.to_string(), Some(v.to_string())),
+            _ => (w.clone(), None),
+        };
+        let known = [
+            "--shards",
+            "--scripts",
+            "--partition",
+            "--time",
+            "--cpus",
+            "--mem",
+        ];
+        if !known.contains(&name.as_str()) {
+            kept.push(w);
+            continue;
+        }
+        let value = match inline {
+            Some(v) => v,
+            None => words
+                .next()
+                .ok_or_else(|| format!("{name}: expected a value after it"))?,
+        };
+        let twice = || format!("{name} given twice");
+        let number = |v: &str| {
+            v.parse::<u32>()
+                .map_err(|_| format!("{name}: {v:?}; expected a whole number"))
+        };
+        match name.as_str() {
+            "--shards" if shards.is_none() => *shards = Some(number(&value)?),
+            "--cpus" if cpus.is_none() => *cpus = Some(number(&value)?),
+            "--scripts" if scripts.is_none() => *scripts = Some(PathBuf::from(value)),
+            "--partition" if partition.is_none() => *partition = Some(value),
+            "--time" if time.is_none() => *time = Some(value),
+            "--mem" if mem.is_none() => *mem = Some(value),
+            _ => return Err(twice()),
+        }
+    }
+    *command = kept;
+    if shards.is_none() {
+        return Err("slurm-script: --shards N is required".into());
+    }
+    if scripts.is_none() {
+        return Err("slurm-script: --scripts DIR is required".into());
+    }
+    Ok(cli)
 }
 
 /// Prints a command-line error as one line (clap's first line, which names the argument and
@@ -402,7 +485,7 @@ where
 {
     crate::link_plugins();
     match Cli::try_parse_from(args) {
-        Ok(cli) => run(cli),
+        Ok(cli) => hoisted_run(cli),
         Err(e) => clap_error(&e),
     }
 }
@@ -576,8 +659,9 @@ fn output_of(command: &Command) -> Option<Output<'_>> {
             let names: Vec<String> = parts.iter().map(|p| shown(p)).collect();
             folder(out, "merge", key(&[("parts", names.join(","))]), inputs)
         }
+        // `hoist_slurm_options` has made `scripts` present.
         Command::SlurmScript { scripts, .. } => {
-            folder(scripts, "slurm-script", BTreeMap::new(), inputs)
+            folder(scripts.as_deref()?, "slurm-script", BTreeMap::new(), inputs)
         }
         Command::Ablate {
             base,
@@ -816,11 +900,11 @@ fn run_command(cli: &Cli) -> Result<String, CliError> {
             mem,
             command,
         } => slurm_script(&crate::slurm::SlurmArgs {
-            shards: *shards,
-            scripts,
+            shards: shards.unwrap_or(0),
+            scripts: scripts.as_deref().unwrap_or(Path::new("")),
             partition: partition.as_deref(),
             time: time.as_deref(),
-            cpus: *cpus,
+            cpus: cpus.unwrap_or(2),
             mem: mem.as_deref(),
             command,
         }),

@@ -217,6 +217,49 @@ fn evaluate_and_ablate_shards_merge_to_the_single_process_bytes() {
         os("5/4"),
     ]);
     assert!(e.contains("expected K/N with 1 ≤ K ≤ N"), "{e}");
+
+    // slurm-script's own options, before or after the command; each once, two of them required.
+    let sl = |extra: &[&str]| {
+        let mut a: Vec<&std::ffi::OsStr> = vec![
+            os("slurm-script"),
+            os("evaluate"),
+            trials.as_os_str(),
+            os("--out"),
+            os("m"),
+        ];
+        a.extend(extra.iter().map(|s| os(s)));
+        refused(&a)
+    };
+    let help = " (see `guider slurm-script --help`)";
+    assert_eq!(
+        sl(&["--scripts", "s"]),
+        format!("error: slurm-script: --shards N is required{help}")
+    );
+    assert_eq!(
+        sl(&["--shards", "2"]),
+        format!("error: slurm-script: --scripts DIR is required{help}")
+    );
+    assert_eq!(
+        sl(&["--shards", "2", "--shards=3", "--scripts", "s"]),
+        format!("error: --shards given twice{help}")
+    );
+    assert_eq!(
+        sl(&["--shards", "two", "--scripts", "s"]),
+        format!("error: --shards: \"two\"; expected a whole number{help}")
+    );
+    let s0 = p("s0");
+    let e = sl(&["--shards", "0", "--scripts", s0.to_str().unwrap()]);
+    assert!(e.contains("--shards: 0; expected 1 to 100000"), "{e}");
+    let s1 = p("s1");
+    let e = sl(&[
+        "--shards",
+        "2",
+        "--scripts",
+        s1.to_str().unwrap(),
+        "--shard",
+        "1/2",
+    ]);
+    assert!(e.contains("the command already has --shard"), "{e}");
 }
 
 #[test]

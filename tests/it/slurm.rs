@@ -152,19 +152,13 @@ fn a_sharded_ablation_on_a_local_slurm_cluster_merges_to_the_single_process_byte
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
     let cluster = Cluster::start(&p("cluster"));
+    // The spelling: slurm-script's options after the command they shard.
     let o = Command::new(bin)
-        .args([
-            "slurm-script",
-            "--shards",
-            "4",
-            "--cpus",
-            "1",
-            "--mem",
-            "1000M",
-        ])
+        .arg("slurm-script")
+        .args(ablate_args(&p("merged")))
+        .args(["--shards", "4", "--cpus", "1", "--mem", "1000M"])
         .arg("--scripts")
         .arg(p("jobs"))
-        .args(ablate_args(&p("merged")))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
