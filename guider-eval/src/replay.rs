@@ -313,6 +313,19 @@ pub fn record_detections(
     Ok(out)
 }
 
+/// The library's one-call replay (issue 15, item 7): reads the recording at `trial` (one
+/// .mcap file or a rosbag2 folder) with the plan's `[input]` and runs it through the plan, every
+/// observation known in advance. [`replay_plan_fed`] with [`guider_core::Feed::Stepped`] gives
+/// the same replay one observation at a time through `Pipeline::step`;
+/// `tests/it/stepping.rs` holds the two to byte-identical outputs.
+///
+/// # Errors
+/// A recording that cannot be read as a trial, or a pipeline that fails on it.
+pub fn run_recording(trial: &Path, plan: guider_core::Plan) -> Result<Replay, EvalError> {
+    let rec = read_trial(trial, &plan)?;
+    replay_plan(&rec, plan, trial)
+}
+
 /// Replays a recording already read (from `trial`, named in messages) with a plan.
 pub fn replay_plan(
     rec: &Arc<Recording>,

@@ -1,8 +1,8 @@
 //! The library's stepping interface against the batch run (issue 15, item 7): a recording fed
 //! to the pipeline one observation at a time (`Pipeline::feed` / `Pipeline::step`) gives the
-//! timeline of `guider replay`, byte for byte.
+//! timeline of `guider replay` (the library's `run_recording`), byte for byte.
 
-use guider_eval::replay::{read_trial, replay_plan, replay_plan_fed, write_outputs};
+use guider_eval::replay::{read_trial, replay_plan_fed, run_recording, write_outputs};
 
 #[test]
 fn a_recording_fed_one_observation_at_a_time_gives_the_batch_timeline() {
@@ -12,7 +12,8 @@ fn a_recording_fed_one_observation_at_a_time_gives_the_batch_timeline() {
     let plan = guider::commands::load_plan(None).unwrap();
     let cfg = guider_eval::metrics::MetricsConfig::from_plan(&plan).unwrap();
     let rec = read_trial(&trial, &plan).unwrap();
-    let batch = replay_plan(&rec, plan.fresh().unwrap(), &trial).unwrap();
+    // The one-call facade on the file, against the recording fed one observation at a time.
+    let batch = run_recording(&trial, plan.fresh().unwrap()).unwrap();
     let stepped = replay_plan_fed(&rec, plan, &trial, guider_core::Feed::Stepped).unwrap();
     // The trial is long enough to perceive objects and to predict some.
     assert!(
