@@ -4,7 +4,8 @@
 #
 # usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 #   SECONDS  how long each campaign runs (afl-fuzz -V); default 600
-#   TARGET   map csv camera_info pose depth_png mcap config; default all, one after the other
+#   TARGET   map csv camera_info pose depth_png rgb_png objects mcap rosbag2 config; default all,
+#            one after the other
 #
 # Needs `cargo install cargo-afl --locked` and `cargo afl config --build` once. Builds fuzz/ with
 # `cargo afl build --features config` (-j1, nice 19), then runs one afl-fuzz at a time (nice 19)
@@ -19,7 +20,7 @@ set -euo pipefail
 secs=${1:-600}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(map csv camera_info pose depth_png mcap config)
+[ ${#targets[@]} -eq 0 ] && targets=(map csv camera_info pose depth_png rgb_png objects mcap rosbag2 config)
 out=${AFL_OUT:-/tmp/afl-out}
 
 cd "$(dirname "$0")/../fuzz"

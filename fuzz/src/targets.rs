@@ -10,7 +10,10 @@
 use std::path::{Path, PathBuf};
 
 use guider_bag::formats::{text, vision};
+use guider_bag::msgs::nav_msgs::Odometry;
+use guider_bag::msgs::std_msgs::Header;
 use guider_bag::recording::{read_recording, InputSettings};
+use guider_bag::{BagWriter, Compression, WriterOptions};
 
 /// A target's body: one input in, nothing out (a reader's `Err` is a normal outcome).
 pub type Body = fn(&[u8]);
@@ -23,6 +26,9 @@ pub const TARGETS: &[(&str, Body)] = &[
     ("pose", pose),
     ("depth_png", depth_png),
     ("mcap", mcap),
+    ("rosbag2", rosbag2),
+    ("objects", objects),
+    ("rgb_png", rgb_png),
 ];
 
 /// A folder of this process for `target`'s files (created when missing). One process runs one
@@ -91,17 +97,84 @@ pub fn depth_png(data: &[u8]) {
     let _ = vision::load_depth_png(&path);
 }
 
-/// `guider inspect FILE.mcap` and `guider replay`: [`guider_bag::summary`] (its text, and the
-/// inputs it feeds, as `inspect` prints them), then [`read_recording`] with the default `[input]`
-/// settings, both through `BagReader::open`.
+/// `guider perceive --rgb RGB.png`: [`vision::load_rgb_png`].
+pub fn rgb_png(data: &[u8]) {
+    let path = scratch("rgb_png").join("rgb.png");
+    put(&path, data);
+    let _ = vision::load_rgb_png(&path);
+}
+
+/// `guider eef --objects OBJECTS.json`: [`text::load_objects`].
+pub fn objects(data: &[u8]) {
+    let path = scratch("objects").join("objects.json");
+    put(&path, data);
+    let _ = text::load_objects(&path);
+}
+
+/// `guider inspect FILE.mcap` and `guider replay`: [`inspect_and_replay`] on the input as an MCAP
+/// file.
 pub fn mcap(data: &[u8]) {
     let path = scratch("mcap").join("trial.mcap");
     put(&path, data);
+    inspect_and_replay(&path);
+}
+
+/// The MCAP files beside the fuzzed `metadata.yaml`: `bag/b_0.mcap` and `bag/b_1.mcap`, two
+/// `/odom` messages each (uncompressed chunks, so that the reading stays fast).
+const ROSBAG2_FILES: &[(&str, [u64; 2])] = &[
+    ("b_0.mcap", [1_000_000_000, 1_100_000_000]),
+    ("b_1.mcap", [1_200_000_000, 1_300_000_000]),
+];
+
+/// Writes `path` with guider's own [`BagWriter`]: an `/odom` message at each of `times` (ns).
+fn write_odom_bag(path: &Path, times: [u64; 2]) {
+    let options = WriterOptions {
+        compression: Compression::None,
+        ..WriterOptions::default()
+    };
+    let mut w = BagWriter::create_with(path, options).expect("cannot start a fuzz MCAP");
+    for t in times {
+        let msg = Odometry {
+            header: Header {
+                frame_id: "odom".into(),
+                ..Header::default()
+            },
+            child_frame_id: "base_link".into(),
+            ..Odometry::default()
+        };
+        w.write("/odom", t, &msg)
+            .expect("cannot write a fuzz MCAP message");
+    }
+    w.finish().expect("cannot finish a fuzz MCAP");
+}
+
+/// `guider inspect BAG/` and `guider replay` on a rosbag2 folder: the input is the folder's
+/// `metadata.yaml`; the folder (`bag/` in this target's scratch folder) also holds the MCAP files
+/// of [`ROSBAG2_FILES`] (written when missing), so that the paths it lists can resolve, directly
+/// or, as old rosbag2 versions wrote them, from the folder's parent (`bag/b_0.mcap`). Then
+/// [`inspect_and_replay`] on the folder.
+pub fn rosbag2(data: &[u8]) {
+    let dir = scratch("rosbag2").join("bag");
+    std::fs::create_dir_all(&dir).expect("cannot create the fuzz bag folder");
+    for (name, times) in ROSBAG2_FILES {
+        let path = dir.join(name);
+        if !path.is_file() {
+            write_odom_bag(&path, *times);
+        }
+    }
+    put(&dir.join("metadata.yaml"), data);
+    inspect_and_replay(&dir);
+}
+
+/// What `guider inspect` and `guider replay` read from a bag (a file or a rosbag2 folder):
+/// [`guider_bag::summary`] (its text, and the inputs it feeds, as `inspect` prints them), then
+/// [`read_recording`] with the default `[input]` settings, both through `BagReader::open`.
+fn inspect_and_replay(path: &Path) {
     let settings = InputSettings::default();
     if let Ok(summary) = guider_bag::summary(&path) {
         let _ = summary.to_string();
         let inputs = guider_bag::input_topics::input_topics(&summary.topics, &settings);
         let _ = guider_bag::input_topics::describe(&summary.topics, &inputs);
     }
-    let _ = read_recording(&path, &settings);
+    let _ = read_recording(path, &settings);
 }

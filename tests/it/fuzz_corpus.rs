@@ -87,6 +87,21 @@ fn fuzz_corpus_mcap() {
 }
 
 #[test]
+fn fuzz_corpus_rosbag2() {
+    replay_target("rosbag2");
+}
+
+#[test]
+fn fuzz_corpus_objects() {
+    replay_target("objects");
+}
+
+#[test]
+fn fuzz_corpus_rgb_png() {
+    replay_target("rgb_png");
+}
+
+#[test]
 fn fuzz_corpus_config() {
     replay_target("config");
     let _ = std::fs::remove_dir_all(config_target::config_dir());
@@ -104,6 +119,9 @@ fn fuzz_corpus_folders_are_targets() {
         "pose",
         "depth_png",
         "mcap",
+        "rosbag2",
+        "objects",
+        "rgb_png",
         "config",
     ];
     let mut sorted = names.clone();
