@@ -38,6 +38,7 @@ pub mod formats;
 pub mod image_decode;
 pub mod input_topics;
 mod mcap_file;
+mod mcap_records;
 mod messages;
 pub mod msgs;
 pub mod output_dir;

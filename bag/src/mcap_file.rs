@@ -5,7 +5,8 @@
 //! Everything read is checked: the start and end magic, the footer, the summary CRC, every chunk
 //! index and message index against the file's size and each other, and each chunk's CRC when it
 //! is decompressed. A damaged file gives [`BagError::Corrupt`] or [`BagError::Truncated`], never
-//! a panic.
+//! a panic. Every record goes through [`read_records`], which checks its length prefixes before
+//! mcap parses it.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -13,11 +14,12 @@ use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::read::LinearReader;
+use mcap::read::ChannelAccumulator;
 use mcap::records::{op, Record};
 use mcap::sans_io::LinearReaderOptions;
 
 use crate::error::BagError;
+use crate::mcap_records::{read_records, RecordError};
 
 /// The MCAP magic, at the start and at the end of every complete file.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -128,6 +130,68 @@ fn le_u32(b: &[u8], at: usize) -> u32 {
         a.copy_from_slice(s);
     }
     u32::from_le_bytes(a)
+}
+
+/// Options for reading records held in memory: a summary section or a block of message indexes
+/// (no magic; a chunk record among them is handed on whole, not decompressed).
+fn slice_options(len: usize) -> LinearReaderOptions {
+    LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_emit_chunks(true)
+        .with_record_length_limit(len)
+}
+
+/// Options for reading the records inside one chunk record, fed alone (opcode and length
+/// first), whose header declares `uncompressed_size`: the chunk CRC checked before any record is
+/// read, and no record longer than the chunk's own uncompressed size.
+fn chunk_options(uncompressed_size: u64) -> LinearReaderOptions {
+    let limit =
+        usize::try_from(MAX_RECORD_BYTES.min(uncompressed_size.max(9))).unwrap_or(usize::MAX);
+    LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_record_length_limit(limit)
+        .with_validate_chunk_crcs(true)
+        .with_prevalidate_chunk_crcs(true)
+}
+
+/// The opcode and length that come before `body` in a chunk record.
+fn chunk_prefix(body: &[u8]) -> [u8; 9] {
+    let mut head = [0u8; 9];
+    head[0] = op::CHUNK;
+    head[1..].copy_from_slice(&(body.len() as u64).to_le_bytes());
+    head
+}
+
+/// Why [`McapFile::for_each_linear`] stopped.
+enum Stop {
+    /// The file is damaged (mcap's message, or the layout check's).
+    Damaged(String),
+    /// Reading the file failed.
+    Io(std::io::Error),
+    /// The caller's function failed.
+    Failed(BagError),
+}
+
+impl From<RecordError> for Stop {
+    fn from(e: RecordError) -> Self {
+        match e {
+            RecordError::Damaged(what) => Self::Damaged(what),
+            RecordError::Io(e) => Self::Io(e),
+        }
+    }
+}
+
+/// [`RecordError`] as the reason of a [`BagError::Corrupt`] (an I/O error stays one).
+fn record_error<'a>(
+    path: &'a Path,
+    context: impl Fn(String) -> String + 'a,
+) -> impl Fn(RecordError) -> BagError + 'a {
+    move |e| match e {
+        RecordError::Damaged(what) => BagError::corrupt(path, context(what)),
+        RecordError::Io(source) => BagError::io(path, "read", source),
+    }
 }
 
 impl McapFile {
@@ -247,18 +311,24 @@ impl McapFile {
         let mut channels = Vec::new();
         let mut chunk_indexes = Vec::new();
         let mut statistics = None;
-        for record in LinearReader::sans_magic(summary) {
-            let record = record.map_err(|e| BagError::corrupt(&path, format!("summary: {e}")))?;
-            match record {
-                Record::Schema { header, .. } => {
-                    schemas.insert(header.id, header.name);
+        let summary_error = |what: String| BagError::corrupt(&path, format!("summary: {what}"));
+        read_records(
+            summary,
+            slice_options(summary.len()),
+            |opcode, body| {
+                match mcap::parse_record(opcode, body).map_err(|e| summary_error(e.to_string()))? {
+                    Record::Schema { header, .. } => {
+                        schemas.insert(header.id, header.name);
+                    }
+                    Record::Channel(c) => channels.push(c),
+                    Record::ChunkIndex(c) => chunk_indexes.push(c),
+                    Record::Statistics(s) => statistics = Some(s),
+                    _ => {}
                 }
-                Record::Channel(c) => channels.push(c),
-                Record::ChunkIndex(c) => chunk_indexes.push(c),
-                Record::Statistics(s) => statistics = Some(s),
-                _ => {}
-            }
-        }
+                Ok(())
+            },
+            record_error(&path, |what| format!("summary: {what}")),
+        )?;
         for c in channels {
             let type_name = match c.schema_id {
                 0 => String::new(),
@@ -325,34 +395,46 @@ impl McapFile {
                 .ok_or_else(|| bad("message index lies outside the data section".into()))?;
             let block = read_at(file, &path, chunk_end, index_end - chunk_end)?;
             let mut seen = BTreeSet::new();
-            for record in LinearReader::sans_magic(&block) {
-                let record = record.map_err(|e| bad(format!("message index: {e}")))?;
-                let Record::MessageIndex(index) = record else {
-                    return Err(bad("non-index record among the message indexes".into()));
-                };
-                if !ci.message_index_offsets.contains_key(&index.channel_id)
-                    || !self.channels.contains_key(&index.channel_id)
-                    || !seen.insert(index.channel_id)
-                {
-                    return Err(bad(format!(
-                        "unexpected message index for channel {}",
-                        index.channel_id
-                    )));
-                }
-                let s = stats.entry(index.channel_id).or_default();
-                for e in &index.records {
-                    if e.log_time < ci.message_start_time
-                        || e.log_time > ci.message_end_time
-                        || e.offset >= ci.uncompressed_size
+            let known = &self.channels;
+            read_records(
+                &block[..],
+                slice_options(block.len()),
+                |opcode, body| {
+                    let index = match mcap::parse_record(opcode, body) {
+                        Ok(Record::MessageIndex(index)) => index,
+                        Ok(_) => {
+                            return Err(bad("non-index record among the message indexes".into()))
+                        }
+                        Err(e) => return Err(bad(format!("message index: {e}"))),
+                    };
+                    if !ci.message_index_offsets.contains_key(&index.channel_id)
+                        || !known.contains_key(&index.channel_id)
+                        || !seen.insert(index.channel_id)
                     {
                         return Err(bad(format!(
-                            "message index entry (time {}, offset {}) outside the chunk",
-                            e.log_time, e.offset
+                            "unexpected message index for channel {}",
+                            index.channel_id
                         )));
                     }
-                    s.add(e.log_time);
-                }
-            }
+                    let s = stats.entry(index.channel_id).or_default();
+                    for e in &index.records {
+                        if e.log_time < ci.message_start_time
+                            || e.log_time > ci.message_end_time
+                            || e.offset >= ci.uncompressed_size
+                        {
+                            return Err(bad(format!(
+                                "message index entry (time {}, offset {}) outside the chunk",
+                                e.log_time, e.offset
+                            )));
+                        }
+                        s.add(e.log_time);
+                    }
+                    Ok(())
+                },
+                record_error(&path, |what| {
+                    format!("chunk index for byte {at}: message index: {what}")
+                }),
+            )?;
             if seen.len() != ci.message_index_offsets.len() {
                 return Err(bad("message indexes missing".into()));
             }
@@ -399,6 +481,12 @@ impl McapFile {
     }
 
     /// Reads every message of a `Linear` file in file order, collecting its channels.
+    ///
+    /// As mcap's `io::MessageReader` does (schemas and channels linked by its
+    /// `ChannelAccumulator`, a message on an unknown channel refused, the records after the data
+    /// end record parsed but not linked, a data end record inside a chunk skipped), except that
+    /// each chunk is read by [`chunk_options`]' reader, so that every record, inside a chunk or
+    /// not, passes [`read_records`]' length check before it is parsed.
     pub(crate) fn for_each_linear(
         &self,
         channels: &mut BTreeMap<u16, ChannelInfo>,
@@ -414,40 +502,96 @@ impl McapFile {
         let limit = usize::try_from(len.min(MAX_RECORD_BYTES)).unwrap_or(usize::MAX);
         let options = LinearReaderOptions::default()
             .with_record_length_limit(limit)
-            .with_prevalidate_chunk_crcs(true)
+            .with_emit_chunks(true)
             .with_validate_data_section_crc(!salvage)
             .with_validate_summary_section_crc(!salvage);
-        let reader = mcap::io::MessageReader::new_with_options(
+        let mut links = ChannelAccumulator::default();
+        let mut past_data_end = false;
+        // One record outside the summary: schemas and channels linked, messages handed to `f`.
+        let mut link = |opcode: u8, body: &[u8]| -> Result<(), Stop> {
+            match mcap::parse_record(opcode, body).map_err(|e| Stop::Damaged(e.to_string()))? {
+                Record::Schema { header, data } => links
+                    .add_schema_from_slice(header, &data)
+                    .map_err(|e| Stop::Damaged(e.to_string())),
+                Record::Channel(c) => links
+                    .add_channel(c)
+                    .map_err(|e| Stop::Damaged(e.to_string())),
+                Record::Message { header, data } => {
+                    let ch = links.get(header.channel_id).ok_or_else(|| {
+                        Stop::Damaged(
+                            mcap::McapError::UnknownChannel(header.sequence, header.channel_id)
+                                .to_string(),
+                        )
+                    })?;
+                    channels.entry(ch.id).or_insert_with(|| ChannelInfo {
+                        topic: ch.topic.clone(),
+                        type_name: ch
+                            .schema
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        message_encoding: ch.message_encoding.clone(),
+                    });
+                    f(FileMessage {
+                        channel_id: ch.id,
+                        sequence: header.sequence,
+                        log_time: header.log_time,
+                        publish_time: header.publish_time,
+                        data: data.into_owned(),
+                    })
+                    .map_err(Stop::Failed)
+                }
+                _ => Ok(()),
+            }
+        };
+        let read = read_records(
             BufReader::with_capacity(1 << 20, file),
             options,
-        );
-        for item in reader {
-            let m = match item {
-                Ok(m) => m,
-                Err(_) if salvage => break,
-                Err(e) => {
-                    return Err(BagError::corrupt(path, format!("reading records: {e}")));
+            |opcode, body| {
+                if past_data_end {
+                    // The summary repeats schemas and channels: parsed, not linked again.
+                    return mcap::parse_record(opcode, body)
+                        .map(|_| ())
+                        .map_err(|e| Stop::Damaged(e.to_string()));
                 }
-            };
-            let ch = &m.channel;
-            channels.entry(ch.id).or_insert_with(|| ChannelInfo {
-                topic: ch.topic.clone(),
-                type_name: ch
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
-                message_encoding: ch.message_encoding.clone(),
-            });
-            f(FileMessage {
-                channel_id: ch.id,
-                sequence: m.sequence,
-                log_time: m.log_time,
-                publish_time: m.publish_time,
-                data: m.data.into_owned(),
-            })?;
+                match opcode {
+                    op::DATA_END => {
+                        past_data_end = true;
+                        Ok(())
+                    }
+                    op::CHUNK => {
+                        let Record::Chunk { header, .. } = mcap::parse_record(opcode, body)
+                            .map_err(|e| Stop::Damaged(e.to_string()))?
+                        else {
+                            return Err(Stop::Damaged("not a chunk record".into()));
+                        };
+                        let head = chunk_prefix(body);
+                        read_records(
+                            head.as_slice().chain(body),
+                            chunk_options(header.uncompressed_size),
+                            |opcode, body| match opcode {
+                                // Not allowed in a chunk; skipped, as mcap skips it.
+                                op::DATA_END => Ok(()),
+                                _ => link(opcode, body),
+                            },
+                            Stop::from,
+                        )
+                    }
+                    _ => link(opcode, body),
+                }
+            },
+            Stop::from,
+        );
+        match read {
+            Ok(()) => Ok(()),
+            // A truncated file opened for recovery: its complete messages are kept.
+            Err(Stop::Damaged(_) | Stop::Io(_)) if salvage => Ok(()),
+            Err(Stop::Damaged(what)) => {
+                Err(BagError::corrupt(path, format!("reading records: {what}")))
+            }
+            Err(Stop::Io(e)) => Err(BagError::io(path, "read", e)),
+            Err(Stop::Failed(e)) => Err(e),
         }
-        Ok(())
     }
 
     /// Decompresses `chunk` (checking its CRC) and returns its messages on `wanted` channels with
@@ -467,6 +611,8 @@ impl McapFile {
                 "the chunk index does not point at a chunk record".into()
             ));
         }
+        crate::mcap_records::check_record(op::CHUNK, &bytes[9..])
+            .map_err(|e| bad(e.to_string()))?;
         let (header, data) = match mcap::parse_record(op::CHUNK, &bytes[9..]) {
             Ok(Record::Chunk { header, data }) => (header, data),
             Ok(_) => return Err(bad("not a chunk record".into())),
@@ -483,57 +629,40 @@ impl McapFile {
         // chunk CRC checked before any record is read. `mcap::read::ChunkReader` has neither: a
         // corrupt record length inside a compressed chunk made it reserve that many bytes and
         // panic with "capacity overflow" (found by tests/it/mcap_flips.rs).
-        // No record inside a chunk is longer than the chunk's own uncompressed size.
-        let limit = usize::try_from(MAX_RECORD_BYTES.min(chunk.uncompressed_size.max(9)))
-            .unwrap_or(usize::MAX);
-        let mut reader = mcap::sans_io::LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_skip_start_magic(true)
-                .with_skip_end_magic(true)
-                .with_record_length_limit(limit)
-                .with_validate_chunk_crcs(true)
-                .with_prevalidate_chunk_crcs(true),
-        );
-        let mut fed = 0usize;
         let mut out = Vec::new();
         let mut pos = 0u64;
-        while let Some(event) = reader.next_event() {
-            match event.map_err(|e| bad(e.to_string()))? {
-                mcap::sans_io::LinearReadEvent::ReadRequest(n) => {
-                    let n = n.min(bytes.len() - fed);
-                    reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
-                    reader.notify_read(n);
-                    fed += n;
+        read_records(
+            &bytes[..],
+            chunk_options(chunk.uncompressed_size),
+            |opcode, data| {
+                let record = mcap::parse_record(opcode, data).map_err(|e| bad(e.to_string()))?;
+                let at = pos;
+                pos += 1;
+                let Record::Message { header, data } = record else {
+                    return Ok(());
+                };
+                if !self.channels.contains_key(&header.channel_id) {
+                    return Err(bad(format!(
+                        "message on unknown channel {}",
+                        header.channel_id
+                    )));
                 }
-                mcap::sans_io::LinearReadEvent::Record { data, opcode } => {
-                    let record =
-                        mcap::parse_record(opcode, data).map_err(|e| bad(e.to_string()))?;
-                    let at = pos;
-                    pos += 1;
-                    let Record::Message { header, data } = record else {
-                        continue;
-                    };
-                    if !self.channels.contains_key(&header.channel_id) {
-                        return Err(bad(format!(
-                            "message on unknown channel {}",
-                            header.channel_id
-                        )));
-                    }
-                    if wanted.contains(&header.channel_id) {
-                        out.push((
-                            at,
-                            FileMessage {
-                                channel_id: header.channel_id,
-                                sequence: header.sequence,
-                                log_time: header.log_time,
-                                publish_time: header.publish_time,
-                                data: data.into_owned(),
-                            },
-                        ));
-                    }
+                if wanted.contains(&header.channel_id) {
+                    out.push((
+                        at,
+                        FileMessage {
+                            channel_id: header.channel_id,
+                            sequence: header.sequence,
+                            log_time: header.log_time,
+                            publish_time: header.publish_time,
+                            data: data.into_owned(),
+                        },
+                    ));
                 }
-            }
-        }
+                Ok(())
+            },
+            record_error(path, |what| format!("chunk at byte {at}: {what}")),
+        )?;
         Ok(out)
     }
 }
