@@ -197,6 +197,13 @@ pub fn decode_rvl(bytes: &[u8]) -> Result<DecodedImage<u16>, String> {
 
 /// Decodes a 16-bit (or 8-bit) single-channel PNG.
 fn decode_png16(bytes: &[u8]) -> Result<DecodedImage<u16>, String> {
+    if let Some(problem) =
+        crate::png_palette::palette_problem(Cursor::new(bytes)).map_err(|e| e.to_string())?
+    {
+        return Err(format!(
+            "PNG after the 12-byte header does not decode: {problem}"
+        ));
+    }
     let reader = ImageReader::with_format(Cursor::new(bytes), ImageFormat::Png);
     let img = reader
         .decode()
@@ -381,5 +388,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("expected 16-bit single-channel grey"), "{e}");
+    }
+
+    #[test]
+    fn a_png_palette_of_ragged_length_is_an_error_not_a_panic() {
+        let mut data = header(0.0, 0.0);
+        data.extend(crate::png_palette::tests::indexed_png(&[1, 2, 3, 4]));
+        let e = compressed_depth_to_mm(&msg("16UC1; compressedDepth png", data))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("PLTE chunk is 4 bytes"), "{e}");
     }
 }

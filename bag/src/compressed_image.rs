@@ -44,6 +44,11 @@ pub fn compressed_to_rgb8(img: &CompressedImage) -> Result<DecodedImage<[u8; 3]>
             )));
         }
     }
+    if let Some(problem) = crate::png_palette::palette_problem(Cursor::new(&img.data))
+        .map_err(|e| err(e.to_string()))?
+    {
+        return Err(err(format!("decoding failed: {problem}")));
+    }
     let decoded = reader
         .decode()
         .map_err(|e| err(format!("decoding failed: {e}")))?
@@ -55,4 +60,25 @@ pub fn compressed_to_rgb8(img: &CompressedImage) -> Result<DecodedImage<[u8; 3]>
         height,
         pixels,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_indexed_png_with_a_ragged_palette_is_an_error_not_a_panic() {
+        let mut img = CompressedImage {
+            format: "png".into(),
+            data: crate::png_palette::tests::indexed_png(&[9, 8, 7, 1, 2, 3]),
+            ..Default::default()
+        };
+        assert_eq!(
+            compressed_to_rgb8(&img).unwrap().pixels,
+            vec![[9, 8, 7], [1, 2, 3]]
+        );
+        img.data = crate::png_palette::tests::indexed_png(&[9, 8, 7, 1]);
+        let e = compressed_to_rgb8(&img).unwrap_err().to_string();
+        assert!(e.contains("PLTE chunk is 4 bytes"), "{e}");
+    }
 }

@@ -42,6 +42,7 @@ mod mcap_records;
 mod messages;
 pub mod msgs;
 pub mod output_dir;
+mod png_palette;
 pub mod reader;
 pub mod recording;
 mod rosbag2_metadata;

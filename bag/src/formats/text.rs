@@ -189,6 +189,12 @@ pub fn load_map(yaml: &Path) -> Result<OccupancyGrid, InputError> {
             ),
         ));
     }
+    let palette = std::fs::File::open(&img_path)
+        .and_then(|f| crate::png_palette::palette_problem(std::io::BufReader::new(f)))
+        .map_err(|e| bad_image(&e))?;
+    if let Some(problem) = palette {
+        return Err(bad_image(&problem));
+    }
     let img = image::open(&img_path)
         .map_err(|e| {
             InputError::new(
@@ -529,6 +535,19 @@ mod tests {
         let g = load_map(&yaml).unwrap();
         // negate: p = v/255, so 254 is occupied and 0 free; 205 gives 0.804 > 0.65: occupied.
         assert_eq!(g.occ, vec![1, 1, 0, 0, 1, 1]);
+    }
+
+    #[test]
+    fn a_png_map_whose_palette_would_panic_the_decoder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let yaml = d.path().join("m.yaml");
+        std::fs::write(&yaml, "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+        let png = d.path().join("m.png");
+        std::fs::write(&png, crate::png_palette::tests::indexed_png(&[0; 6])).unwrap();
+        assert_eq!(load_map(&yaml).unwrap().occ.len(), 2);
+        std::fs::write(&png, crate::png_palette::tests::indexed_png(&[0; 5])).unwrap();
+        let e = load_map(&yaml).unwrap_err();
+        assert!(e.msg.contains("PLTE chunk is 5 bytes"), "{}", e.msg);
     }
 
     #[test]

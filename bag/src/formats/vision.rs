@@ -288,7 +288,16 @@ fn describe(c: ColorType) -> String {
     format!("{article} {bits}-bit {kind} image")
 }
 
+/// Decodes the image file at `path` (any format `image` reads here), as `what`; a PNG whose
+/// palette would panic the decoder ([`crate::png_palette`]) is refused first.
 fn open_image(path: &Path, what: &str) -> Result<DynamicImage, InputError> {
+    let file = std::fs::File::open(path)
+        .map_err(|e| err(path, None, format!("cannot read {what}: {e}")))?;
+    if let Some(problem) = crate::png_palette::palette_problem(io::BufReader::new(file))
+        .map_err(|e| err(path, None, format!("cannot read {what}: {e}")))?
+    {
+        return Err(err(path, None, format!("expected {what}: {problem}")));
+    }
     image::ImageReader::open(path)
         .and_then(|r| r.with_guessed_format())
         .map_err(|e| err(path, None, format!("cannot read {what}: {e}")))?
@@ -753,6 +762,30 @@ projection_matrix:
             data: vec![[0; 3]],
         };
         assert!(save_rgb_png(&dir.path().join("bad.png"), &bad).is_err());
+    }
+
+    /// Found by fuzzing (`fuzz/crashes/rgb_png/`): an indexed PNG whose PLTE chunk is not a whole
+    /// number of 3-byte entries panicked png's palette expansion.
+    #[test]
+    fn an_indexed_png_with_a_ragged_palette_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.png");
+        std::fs::write(
+            &p,
+            crate::png_palette::tests::indexed_png(&[9, 8, 7, 1, 2, 3]),
+        )
+        .unwrap();
+        assert_eq!(load_rgb_png(&p).unwrap().data, vec![[9, 8, 7], [1, 2, 3]]);
+        for len in [4, 5] {
+            std::fs::write(&p, crate::png_palette::tests::indexed_png(&vec![1; len])).unwrap();
+            assert_eq!(
+                load_rgb_png(&p).unwrap_err().msg,
+                format!(
+                    "expected an 8-bit RGB or RGBA PNG image: its PLTE chunk is {len} bytes, not a \
+                     whole number of 3-byte palette entries"
+                )
+            );
+        }
     }
 
     fn pose_err(text: &str) -> InputError {
