@@ -19,7 +19,7 @@ use mcap::records::{op, Record};
 use mcap::sans_io::LinearReaderOptions;
 
 use crate::error::BagError;
-use crate::mcap_records::{read_records, RecordError};
+use crate::mcap_records::{check_chunk_records, read_records, RecordError};
 
 /// The MCAP magic, at the start and at the end of every complete file.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -486,7 +486,8 @@ impl McapFile {
     /// `ChannelAccumulator`, a message on an unknown channel refused, the records after the data
     /// end record parsed but not linked, a data end record inside a chunk skipped), except that
     /// each chunk is read by [`chunk_options`]' reader, so that every record, inside a chunk or
-    /// not, passes [`read_records`]' length check before it is parsed.
+    /// not, passes [`read_records`]' length check before it is parsed, and the records of an
+    /// uncompressed chunk are checked to fit it first ([`check_chunk_records`]).
     pub(crate) fn for_each_linear(
         &self,
         channels: &mut BTreeMap<u16, ChannelInfo>,
@@ -560,11 +561,14 @@ impl McapFile {
                         Ok(())
                     }
                     op::CHUNK => {
-                        let Record::Chunk { header, .. } = mcap::parse_record(opcode, body)
+                        let Record::Chunk { header, data } = mcap::parse_record(opcode, body)
                             .map_err(|e| Stop::Damaged(e.to_string()))?
                         else {
                             return Err(Stop::Damaged("not a chunk record".into()));
                         };
+                        if header.compression.is_empty() {
+                            check_chunk_records(&data).map_err(|e| Stop::Damaged(e.to_string()))?;
+                        }
                         let head = chunk_prefix(body);
                         read_records(
                             head.as_slice().chain(body),
@@ -624,7 +628,9 @@ impl McapFile {
         {
             return Err(bad("chunk header disagrees with the chunk index".into()));
         }
-        let _ = (header, data);
+        if header.compression.is_empty() {
+            check_chunk_records(&data).map_err(|e| bad(e.to_string()))?;
+        }
         // The chunk's records through the sans-io reader with the record-length limit and the
         // chunk CRC checked before any record is read. `mcap::read::ChunkReader` has neither: a
         // corrupt record length inside a compressed chunk made it reserve that many bytes and

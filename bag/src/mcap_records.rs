@@ -9,6 +9,8 @@
 //! layout the MCAP specification gives each record kind (<https://mcap.dev/spec>) and checks
 //! that every fixed field is there and every length prefix (string, byte array, map, array) fits
 //! inside the bytes left; [`read_records`] hands mcap's records on only once they pass it.
+//! [`check_chunk_records`] checks that an uncompressed chunk's records fit the chunk, which
+//! mcap's sans-io reader assumes.
 
 use std::io::Read;
 
@@ -43,6 +45,19 @@ pub(crate) enum LayoutError {
         left: usize,
         /// The bytes the field takes.
         need: usize,
+    },
+    /// A record inside an uncompressed chunk that runs past the chunk's records.
+    #[error(
+        "chunk record: the record at byte {at} of its records takes {need} bytes (opcode and \
+         length included), past the {left} bytes left"
+    )]
+    PastChunk {
+        /// Where the record starts in the chunk's records (bytes).
+        at: usize,
+        /// The bytes it takes: 9 for a cut opcode and length, else 9 plus its length.
+        need: u64,
+        /// The bytes left in the chunk's records from `at`.
+        left: usize,
     },
     /// A map or array of fixed-size entries whose byte length is not a whole number of entries.
     #[error(
@@ -258,6 +273,33 @@ pub(crate) fn check_record(opcode: u8, body: &[u8]) -> Result<(), LayoutError> {
         op::SUMMARY_OFFSET => f.fixed(1 + 8 + 8, "fields")?,
         op::DATA_END => f.fixed(4, "data_section_crc")?,
         _ => {}
+    }
+    Ok(())
+}
+
+/// Checks that `records`, the records field of an uncompressed chunk, is a sequence of whole
+/// records: mcap's sans-io reader subtracts each record's length from the chunk's bytes left
+/// without checking it, which overflows (a panic with overflow checks on) for a record that runs
+/// past the chunk.
+///
+/// # Errors
+/// The first record that does not fit, as [`LayoutError::PastChunk`].
+pub(crate) fn check_chunk_records(records: &[u8]) -> Result<(), LayoutError> {
+    let mut at = 0;
+    while at < records.len() {
+        let left = records.len() - at;
+        let need = match records.get(at + 1..at + 9) {
+            Some(le) => {
+                let mut len = [0u8; 8];
+                len.copy_from_slice(le);
+                u64::from_le_bytes(len).saturating_add(9)
+            }
+            None => 9,
+        };
+        match usize::try_from(need) {
+            Ok(n) if n <= left => at += n,
+            _ => return Err(LayoutError::PastChunk { at, need, left }),
+        }
     }
     Ok(())
 }
@@ -631,6 +673,58 @@ mod tests {
                 }
             ),
             "{err:?}"
+        );
+    }
+
+    /// The records field of the first chunk mcap writes uncompressed.
+    fn chunk_records() -> Vec<u8> {
+        let (_, body) = valid_records()
+            .into_iter()
+            .find(|(opcode, _)| *opcode == op::CHUNK)
+            .unwrap();
+        match mcap::parse_record(op::CHUNK, &body).unwrap() {
+            mcap::records::Record::Chunk { header, data } => {
+                assert_eq!(header.compression, "");
+                data.into_owned()
+            }
+            _ => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn an_uncompressed_chunk_of_whole_records_passes_and_one_running_past_it_fails() {
+        let records = chunk_records();
+        assert_eq!(check_chunk_records(&records), Ok(()));
+        assert_eq!(check_chunk_records(&[]), Ok(()));
+        // The first record one byte longer than the chunk's records hold.
+        let mut long = records.clone();
+        let first = u64::from_le_bytes(long[1..9].try_into().unwrap());
+        let rest = records.len() - 9 - first as usize;
+        long[1..9].copy_from_slice(&(first + rest as u64 + 1).to_le_bytes());
+        assert_eq!(
+            check_chunk_records(&long),
+            Err(LayoutError::PastChunk {
+                at: 0,
+                need: 9 + first + rest as u64 + 1,
+                left: records.len(),
+            })
+        );
+        // A length of 2^64 - 1 does not wrap.
+        long[1..9].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(matches!(
+            check_chunk_records(&long),
+            Err(LayoutError::PastChunk { need: u64::MAX, .. })
+        ));
+        // Five stray bytes after the last record: a cut opcode and length.
+        let mut stray = records.clone();
+        stray.extend([5, 0, 0, 0, 0]);
+        assert_eq!(
+            check_chunk_records(&stray),
+            Err(LayoutError::PastChunk {
+                at: records.len(),
+                need: 9,
+                left: 5,
+            })
         );
     }
 

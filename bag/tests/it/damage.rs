@@ -362,3 +362,27 @@ fn an_attachment_without_its_crc_is_an_error() {
         )
     );
 }
+
+/// Found by fuzzing (`fuzz/crashes/mcap/uncompressed_chunk_record_past_chunk`): a record inside
+/// an uncompressed chunk that runs past the chunk's records made mcap's sans-io reader subtract
+/// past zero ("attempt to subtract with overflow" with overflow checks on, as in debug and test
+/// builds). Now an uncompressed chunk's records are checked to fit it first.
+#[test]
+fn a_record_running_past_its_uncompressed_chunk_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.mcap");
+    std::fs::write(
+        &path,
+        include_bytes!("../../../fuzz/crashes/mcap/uncompressed_chunk_record_past_chunk"),
+    )
+    .unwrap();
+    let e = read_all(&path, false).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}: corrupt MCAP file: reading records: chunk record: the record at byte 0 of its \
+             records takes 12345 bytes (opcode and length included), past the 12336 bytes left",
+            path.display()
+        )
+    );
+}
