@@ -171,7 +171,7 @@ pub fn rosbag2(data: &[u8]) {
 /// [`read_recording`] with the default `[input]` settings, both through `BagReader::open`.
 fn inspect_and_replay(path: &Path) {
     let settings = InputSettings::default();
-    if let Ok(summary) = guider_bag::summary(&path) {
+    if let Ok(summary) = guider_bag::summary(path) {
         let _ = summary.to_string();
         let inputs = guider_bag::input_topics::input_topics(&summary.topics, &settings);
         let _ = guider_bag::input_topics::describe(&summary.topics, &inputs);
