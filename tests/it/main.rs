@@ -86,6 +86,11 @@ pub fn perceive_frame(
 /// Simulates short T1 trials (images downscaled 4×) for participants 1 and 5 into `dir`
 /// (`P<k>_T1.mcap`).
 pub fn short_trials(dir: &std::path::Path) {
+    short_trials_of(dir, &[1, 5]);
+}
+
+/// [`short_trials`] for the participants `who`.
+pub fn short_trials_of(dir: &std::path::Path, who: &[u32]) {
     std::fs::create_dir_all(dir).unwrap();
     let world = guider_sim::defaults::warehouse().unwrap();
     let task = guider_sim::defaults::task("T1").unwrap();
@@ -93,7 +98,7 @@ pub fn short_trials(dir: &std::path::Path) {
         image_downscale: 4,
         ..Default::default()
     };
-    for k in [1u32, 5] {
+    for &k in who {
         let style = guider_sim::Style::participant(k, 0).unwrap();
         let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
         guider::record::write_trial(&t, &dir.join(format!("P{k}_T1.mcap"))).unwrap();

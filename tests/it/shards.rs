@@ -7,18 +7,7 @@ use std::process::Command;
 
 /// Short T1 trials (images downscaled 4×) of participants 1 to 5.
 pub(crate) fn five_trials(dir: &Path) {
-    std::fs::create_dir_all(dir).unwrap();
-    let world = guider_sim::defaults::warehouse().unwrap();
-    let task = guider_sim::defaults::task("T1").unwrap();
-    let cfg = guider_sim::SimConfig {
-        image_downscale: 4,
-        ..Default::default()
-    };
-    for k in 1..=5u32 {
-        let style = guider_sim::Style::participant(k, 0).unwrap();
-        let t = guider_sim::simulate_with(&world, &task, &style, k, 0, &cfg).unwrap();
-        guider::record::write_trial(&t, &dir.join(format!("P{k}_T1.mcap"))).unwrap();
-    }
+    crate::short_trials_of(dir, &[1, 2, 3, 4, 5]);
 }
 
 /// Runs guider; returns (exit code, stdout, stderr).
