@@ -11,27 +11,6 @@ use std::process::Command;
 
 use serde_json::Value;
 
-/// False (after printing why) when the modules are missing and GUIDER_SKIP_PYTHON=1; panics
-/// with the install command when they are missing otherwise.
-fn python_ready() -> bool {
-    let ok = crate::python()
-        .args(["-c", "import mcap.reader, mcap_ros2.decoder"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return true;
-    }
-    if std::env::var("GUIDER_SKIP_PYTHON").as_deref() == Ok("1") {
-        eprintln!(
-            "skipped: the test Python cannot import mcap, mcap_ros2 and GUIDER_SKIP_PYTHON=1"
-        );
-        return false;
-    }
-    panic!(
-        "the test Python (crate::python: GUIDER_PYTHON, .venv, python3) cannot import mcap, mcap_ros2: run the README's test command, which installs tests/requirements.txt into .venv (or set GUIDER_SKIP_PYTHON=1)"
-    );
-}
-
 /// Runs `guider replay TRIAL --out OUT EXTRA...`; returns its stdout.
 fn replay(trial: &Path, out: &Path, extra: &[&str]) -> String {
     let o = Command::new(env!("CARGO_BIN_EXE_guider"))
@@ -90,7 +69,7 @@ fn t_field(log_ns: u64, start_ns: u64) -> String {
 
 #[test]
 fn replay_mcap_writes_the_intent_topics_time_aligned_with_the_timeline() {
-    if !python_ready() {
+    if !crate::python_ready("mcap.reader, mcap_ros2.decoder") {
         return;
     }
     // A short T1 trial (participant 5, the fastest; images downscaled 4×).

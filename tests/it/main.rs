@@ -58,6 +58,26 @@ pub fn python() -> std::process::Command {
     )
 }
 
+/// Whether the test Python ([`python`]) can `import` the comma-separated `modules`. False
+/// (after printing why) when it cannot and GUIDER_SKIP_PYTHON=1; else a missing module panics
+/// with how to install it.
+pub fn python_ready(modules: &str) -> bool {
+    let ok = python()
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return true;
+    }
+    if std::env::var("GUIDER_SKIP_PYTHON").as_deref() == Ok("1") {
+        eprintln!("skipped: the test Python cannot import {modules} and GUIDER_SKIP_PYTHON=1");
+        return false;
+    }
+    panic!(
+        "the test Python (crate::python: GUIDER_PYTHON, .venv, python3) cannot import {modules}: run the README's test command, which installs tests/requirements.txt into .venv (or set GUIDER_SKIP_PYTHON=1)"
+    );
+}
+
 /// The repository root.
 pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))

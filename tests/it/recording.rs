@@ -637,16 +637,7 @@ fn replay_writes_the_timeline_and_scores_both_phases_the_same_way_twice() {
 /// guider's own writer cannot produce) replays with a warning that says so.
 #[test]
 fn a_trial_rewritten_by_mcap_ros2_replays_to_the_same_bytes() {
-    let ok = crate::python()
-        .args(["-c", "import mcap_ros2"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert_eq!(
-            std::env::var("GUIDER_SKIP_PYTHON").as_deref(),
-            Ok("1"),
-            "python cannot import mcap_ros2: run the README's test command (it makes .venv) or set GUIDER_SKIP_PYTHON=1"
-        );
+    if !crate::python_ready("mcap, mcap_ros2") {
         return;
     }
     // Each copy is `trial.mcap` in its own folder and is replayed from there, so that the
